@@ -1,0 +1,1 @@
+"""Pyro generative programs of goalbayes (pure: no I/O)."""
