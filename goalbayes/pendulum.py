@@ -76,8 +76,11 @@ def _as_param(
         arr = torch.tensor(float(value), dtype=DTYPE)
     else:
         try:
-            arr = torch.as_tensor(np.asarray(value, dtype=np.float64) if not isinstance(
-                value, torch.Tensor) else value).to(DTYPE)
+            arr = torch.as_tensor(
+                np.asarray(value, dtype=np.float64)
+                if not isinstance(value, torch.Tensor)
+                else value
+            ).to(DTYPE)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{name} must be a number or a 1-D tensor ({expected})") from exc
     if arr.ndim > 1:
@@ -183,8 +186,11 @@ class Pendulum(_ParamsMixin):
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Pendulum:
-        kw = {k: (torch.tensor(v, dtype=DTYPE) if isinstance(v, list) else v)
-              for k, v in data.items() if k != "type"}
+        kw = {
+            k: (torch.tensor(v, dtype=DTYPE) if isinstance(v, list) else v)
+            for k, v in data.items()
+            if k != "type"
+        }
         return cls(**kw)
 
     def replace(self, **changes: Any) -> Pendulum:
@@ -202,8 +208,11 @@ class Controller(_ParamsMixin):
     @staticmethod
     def from_dict(data: Mapping[str, Any]) -> Controller:
         kind = data.get("type")
-        kw = {k: (torch.tensor(v, dtype=DTYPE) if isinstance(v, list) else v)
-              for k, v in data.items() if k != "type"}
+        kw = {
+            k: (torch.tensor(v, dtype=DTYPE) if isinstance(v, list) else v)
+            for k, v in data.items()
+            if k != "type"
+        }
         if kind == "EnergyController":
             return EnergyController(**kw)
         if kind == "ZeroController":
@@ -290,40 +299,42 @@ def _energy(theta, omega, mgl, ml2):
     return 0.5 * ml2 * omega * omega + mgl * (torch.cos(theta) - 1.0)
 
 
-def _step(theta, omega, eps, mgl, ml2, theta_min, gain, target, dt):
+def _step(theta, omega, eps, mgl, inv_ml2, half_ml2, theta_min, gain, target, dt: float):
     """One semi-implicit Euler step with the barrier; all tensors broadcast to ``(B, N)``.
 
-    Returns the new ``(theta, omega, torque, clamped)``; ``torque`` is the control input
-    applied during the step (``eps`` excluded).
+    Returns the new ``(theta, omega, clamped)``. A step ends strictly inside the region
+    when ``cos(theta_new) > cos(theta_min)`` (no wrapping needed); it is then clamped to
+    the bound on the side it came from, the sign of ``sin(theta)`` before the step (the
+    region is centred on the top, so the previous angle lies in ``[theta_min, pi)`` or
+    ``(-pi, -theta_min]`` modulo 2 pi), on the nearest turn ``2 pi round(theta / 2 pi)``.
     """
-    energy = 0.5 * ml2 * omega * omega + mgl * (torch.cos(theta) - 1.0)
+    sin = torch.sin(theta)
+    energy = half_ml2 * omega * omega + mgl * (torch.cos(theta) - 1.0)
     torque = gain * (target - energy) * omega
-    omega_new = omega + dt * (mgl * torch.sin(theta) + torque + eps) / ml2
+    omega_new = omega + (dt * inv_ml2) * (mgl * sin + torque + eps)
     theta_new = theta + dt * omega_new
-    wrapped = torch.remainder(theta_new + math.pi, 2.0 * math.pi) - math.pi
-    clamped = wrapped.abs() < theta_min
-    side = torch.where(
-        torch.remainder(theta + math.pi, 2.0 * math.pi) - math.pi >= 0.0, 1.0, -1.0
-    ).to(theta.dtype)
-    theta_new = torch.where(clamped, theta_new - wrapped + side * theta_min, theta_new)
-    omega_new = torch.where(clamped, torch.zeros_like(omega_new), omega_new)
-    return theta_new, omega_new, torque, clamped
+    clamped = torch.cos(theta_new) > torch.cos(theta_min)
+    bound = torch.where(sin >= 0.0, theta_min, -theta_min)
+    turn = torch.round(theta_new * (0.5 / math.pi)) * (2.0 * math.pi)
+    theta_new = torch.where(clamped, turn + bound, theta_new)
+    omega_new = torch.where(clamped, 0.0, omega_new)
+    return theta_new, omega_new, clamped
 
 
-def _run_chunk(theta, omega, eps, mgl, ml2, theta_min, gain, target, dt: float):
-    """Integrate ``eps.shape[0]`` steps; returns stacked states after each step."""
-    thetas, omegas, torques, clamps = [], [], [], []
+def _run_chunk(theta, omega, eps, mgl, inv_ml2, half_ml2, theta_min, gain, target, dt: float):
+    """Integrate ``eps.shape[0]`` steps; returns the stacked states after each step."""
+    thetas, omegas, clamps = [], [], []
     for i in range(eps.shape[0]):
-        theta, omega, torque, clamped = _step(
-            theta, omega, eps[i], mgl, ml2, theta_min, gain, target, dt
+        theta, omega, clamped = _step(
+            theta, omega, eps[i], mgl, inv_ml2, half_ml2, theta_min, gain, target, dt
         )
         thetas.append(theta)
         omegas.append(omega)
-        torques.append(torque)
         clamps.append(clamped)
-    return torch.stack(thetas), torch.stack(omegas), torch.stack(torques), torch.stack(clamps)
+    return torch.stack(thetas), torch.stack(omegas), torch.stack(clamps)
 
 
+BACKENDS = ("eager", "compiled", "numba")
 _COMPILED: dict[int, Any] = {}
 COMPILE_CHUNK = 20
 
@@ -333,6 +344,54 @@ def _compiled_chunk():
     if COMPILE_CHUNK not in _COMPILED:
         _COMPILED[COMPILE_CHUNK] = torch.compile(_run_chunk, dynamic=False, fullgraph=True)
     return _COMPILED[COMPILE_CHUNK]
+
+
+_NUMBA_KERNEL: list[Any] = []
+
+
+def _numba_kernel():
+    """The whole integration as one numba loop (parallel over trajectories), built lazily.
+
+    Same equations and order of operations as :func:`_step`; compiled once per machine
+    and cached on disk by numba (about a second the first time).
+    """
+    if _NUMBA_KERNEL:
+        return _NUMBA_KERNEL[0]
+    import numba
+
+    @numba.njit(parallel=True, cache=True)
+    def kernel(
+        theta0, omega0, eps, mgl, inv_ml2, half_ml2, tmin, gain, target, dt, th_out, om_out, cl_out
+    ):  # pragma: no cover - compiled
+        size, n = theta0.shape
+        steps = th_out.shape[2]
+        for flat in numba.prange(size * n):
+            b = flat // n
+            j = flat % n
+            cos_min = math.cos(tmin[b])
+            th = theta0[b, j]
+            om = omega0[b, j]
+            cos = math.cos(th)
+            th_out[b, j, 0] = th
+            om_out[b, j, 0] = om
+            for i in range(steps - 1):
+                sin = math.sin(th)
+                energy = half_ml2[b] * om * om + mgl[b] * (cos - 1.0)
+                torque = gain[b] * (target[b] - energy) * om
+                om = om + (dt * inv_ml2[b]) * (mgl[b] * sin + torque + eps[b, j, i])
+                th = th + dt * om
+                cos = math.cos(th)
+                if cos > cos_min:
+                    bound = tmin[b] if sin >= 0.0 else -tmin[b]
+                    th = round(th * (0.5 / math.pi)) * (2.0 * math.pi) + bound
+                    om = 0.0
+                    cos = math.cos(th)
+                    cl_out[b, j, i + 1] = True
+                th_out[b, j, i + 1] = th
+                om_out[b, j, i + 1] = om
+
+    _NUMBA_KERNEL.append(kernel)
+    return kernel
 
 
 # --------------------------------------------------------------------------- randomness
@@ -348,18 +407,28 @@ def trial_generator(seed: int, trial: int) -> torch.Generator:
     return gen
 
 
+NOISE_BLOCK = 1024
+
+
 def _draw_trials(seed: int, first: int, num: int, steps: int):
-    """Per-trial uniform, sign and standard-normal noise, shapes ``(num,)`` and ``(num, steps)``."""
+    """Per-trial uniform, sign and standard-normal noise, shapes ``(num,)`` and ``(num, steps-1)``.
+
+    The noise is drawn in fixed blocks of :data:`NOISE_BLOCK` values, so a shorter run is
+    exactly a prefix of a longer one with the same seed (torch's sampler may order its
+    output differently for different request sizes).
+    """
     u = torch.empty(num, dtype=DTYPE)
     sign = torch.empty(num, dtype=DTYPE)
     noise = torch.empty(num, max(steps - 1, 0), dtype=DTYPE)
+    blocks = -(-(steps - 1) // NOISE_BLOCK)
     for j in range(num):
         gen = trial_generator(seed, first + j)
         draws = torch.rand(2, generator=gen, dtype=DTYPE)
         u[j] = draws[0]
         sign[j] = 1.0 if draws[1] < 0.5 else -1.0
-        if steps > 1:
-            noise[j] = torch.randn(steps - 1, generator=gen, dtype=DTYPE)
+        if blocks:
+            stream = [torch.randn(NOISE_BLOCK, generator=gen, dtype=DTYPE) for _ in range(blocks)]
+            noise[j] = torch.cat(stream)[: steps - 1]
     return u, sign, noise
 
 
@@ -375,8 +444,6 @@ class Trajectory:
         time: ``(steps,)`` sample times (s).
         theta: ``(*batch, steps)`` unwrapped angle (rad).
         omega: ``(*batch, steps)`` angular velocity (rad/s).
-        torque: ``(*batch, steps)`` control torque applied from each sample to the next
-            (the last sample repeats the control law at the final state).
         clamped: ``(*batch, steps)`` True where the sample was clamped at a bound.
         body: The :class:`Pendulum` simulated.
         controller: The :class:`Controller` used.
@@ -386,7 +453,6 @@ class Trajectory:
     time: torch.Tensor
     theta: torch.Tensor
     omega: torch.Tensor
-    torque: torch.Tensor
     clamped: torch.Tensor
     body: Pendulum
     controller: Controller
@@ -431,6 +497,17 @@ class Trajectory:
         l_ = self._bcast(self.body.length)
         return torch.stack([l_ * torch.sin(self.theta), l_ * torch.cos(self.theta)], dim=-1)
 
+    @property
+    def torque(self) -> torch.Tensor:
+        """``(*batch, steps)`` control torque ``f(theta_t, omega_t)`` applied from sample t to
+        t + 1 (torque noise excluded); derived from the states, not stored."""
+        ctrl = self.controller
+        if not isinstance(ctrl, EnergyController):
+            return torch.zeros_like(self.theta)
+        m, l_, g = (self._bcast(v) for v in (self.body.mass, self.body.length, self.body.gravity))
+        target = m * g * l_ * (torch.cos(self._bcast(ctrl.goal)) - 1.0)
+        return self._bcast(ctrl.gain) * (target - self.energy()) * self.omega
+
     def energy(self) -> torch.Tensor:
         """``(*batch, steps)`` mechanical energy (paper eq. 2.2)."""
         m, l_, g = (self._bcast(v) for v in (self.body.mass, self.body.length, self.body.gravity))
@@ -454,7 +531,6 @@ class Trajectory:
             time=self.time[index],
             theta=self.theta[..., index],
             omega=self.omega[..., index],
-            torque=self.torque[..., index],
             clamped=self.clamped[..., index],
             body=self.body,
             controller=self.controller,
@@ -480,7 +556,6 @@ class Trajectory:
             time=self.time,
             theta=self.theta[sl][None],
             omega=self.omega[sl][None],
-            torque=self.torque[sl][None],
             clamped=self.clamped[sl][None],
             body=body,
             controller=controller,
@@ -493,14 +568,17 @@ class Trajectory:
         """Write an ``.npz`` file (no pickle) atomically; returns the path."""
         path = Path(path)
         header = json.dumps(
-            {"body": self.body.to_dict(), "controller": self.controller.to_dict(),
-             "dt": self.dt, "meta": self.meta}
+            {
+                "body": self.body.to_dict(),
+                "controller": self.controller.to_dict(),
+                "dt": self.dt,
+                "meta": self.meta,
+            }
         )
         arrays = {
             "time": self.time.numpy(),
             "theta": self.theta.numpy(),
             "omega": self.omega.numpy(),
-            "torque": self.torque.numpy(),
             "clamped": self.clamped.numpy(),
             "header": np.array(header),
         }
@@ -524,7 +602,6 @@ class Trajectory:
                 time=torch.from_numpy(data["time"].copy()),
                 theta=torch.from_numpy(data["theta"].copy()),
                 omega=torch.from_numpy(data["omega"].copy()),
-                torque=torch.from_numpy(data["torque"].copy()),
                 clamped=torch.from_numpy(data["clamped"].copy()),
                 body=Pendulum.from_dict(header["body"]),
                 controller=Controller.from_dict(header["controller"]),
@@ -539,6 +616,59 @@ def _pick(obj: Any, b: int) -> Any:
         v = getattr(obj, f.name)
         kw[f.name] = float(v[b]) if isinstance(v, torch.Tensor) else v
     return type(obj)(**kw)
+
+
+def _integrate_torch(theta0, omega0, eps, args, dt, steps, backend):
+    """Time loop in torch (eager: one step at a time; compiled: fused chunks of steps).
+
+    Returns ``(theta, omega, clamped)`` histories shaped ``(size, n, steps)``.
+    """
+    size, n = theta0.shape
+    theta_hist = torch.empty(steps, size, n, dtype=DTYPE)
+    omega_hist = torch.empty_like(theta_hist)
+    clamp_hist = torch.zeros(steps, size, n, dtype=torch.bool)
+    theta_hist[0], omega_hist[0] = theta0, omega0
+    theta, omega = theta0, omega0
+    fn = _compiled_chunk() if backend == "compiled" else None
+    i = 0
+    while i < steps - 1:
+        if fn is None:
+            theta, omega, clamped = _step(theta, omega, eps[i], *args, dt)
+            theta_hist[i + 1], omega_hist[i + 1], clamp_hist[i + 1] = theta, omega, clamped
+            i += 1
+            continue
+        k = min(COMPILE_CHUNK, steps - 1 - i)
+        run = fn if k == COMPILE_CHUNK else _run_chunk  # the ragged tail runs eagerly
+        th, om, cl = run(theta, omega, eps[i : i + k], *args, dt)
+        theta_hist[i + 1 : i + 1 + k], omega_hist[i + 1 : i + 1 + k] = th, om
+        clamp_hist[i + 1 : i + 1 + k] = cl
+        theta, omega = th[-1], om[-1]
+        i += k
+    return tuple(x.permute(1, 2, 0).contiguous() for x in (theta_hist, omega_hist, clamp_hist))
+
+
+def _integrate_numba(theta0, omega0, noise, p, dt, steps):
+    """The numba kernel on numpy arrays; returns ``(size, n, steps)`` torch histories."""
+    size, n = theta0.shape
+    eps = (noise[None] * p.noise_std[..., None]).numpy()  # (size, n, steps-1)
+    th = np.empty((size, n, steps))
+    om = np.empty((size, n, steps))
+    cl = np.zeros((size, n, steps), dtype=np.bool_)
+    cols = [
+        np.ascontiguousarray(v.reshape(-1).numpy())
+        for v in (p.mgl, 1.0 / p.ml2, 0.5 * p.ml2, p.theta_min, p.gain, p.target_energy)
+    ]
+    _numba_kernel()(
+        np.ascontiguousarray(theta0.numpy()),
+        np.ascontiguousarray(omega0.numpy()),
+        np.ascontiguousarray(eps),
+        *cols,
+        float(dt),
+        th,
+        om,
+        cl,
+    )
+    return torch.from_numpy(th), torch.from_numpy(om), torch.from_numpy(cl)
 
 
 # --------------------------------------------------------------------------- simulate
@@ -569,10 +699,12 @@ def simulate(
             paper's start: ``omega = 0`` and ``theta`` uniform on ``+-[theta_min, pi)``.
         first_trial: Index of the first trial; ``simulate(..., num_trials=5,
             first_trial=5)`` reproduces trials 5-9 of a 10-trial call exactly.
-        backend: ``"eager"`` (plain torch, the loop over time in Python) or
-            ``"compiled"`` (the step fused by ``torch.compile``; a one-off compilation of
-            tens of seconds per batch shape, then several times faster; results agree with
-            eager to rounding).
+        backend: ``"eager"`` (plain torch, vectorised over the batch, the loop over time
+            in Python; the reference), ``"compiled"`` (chunks of steps fused by
+            ``torch.compile``: a one-off compilation of tens of seconds per batch shape)
+            or ``"numba"`` (the whole time loop in one compiled kernel, parallel over
+            trajectories; about a second to compile once, cached on disk). Backends agree
+            to rounding; each is bit-for-bit deterministic on its own.
 
     Returns:
         A :class:`Trajectory`; arrays have shape ``(B, num_trials, steps)`` when any
@@ -587,12 +719,15 @@ def simulate(
         raise ValueError(f"controller must be a Controller, got {type(controller).__name__}")
     dt = float(_as_param("dt", dt, low=0.0, low_open=True, expected="a float > 0"))
     duration = float(_as_param("duration", duration, low=dt, expected=f">= dt ({dt})"))
-    for name, val, lo in (("num_trials", num_trials, 1), ("seed", seed, 0),
-                          ("first_trial", first_trial, 0)):
+    for name, val, lo in (
+        ("num_trials", num_trials, 1),
+        ("seed", seed, 0),
+        ("first_trial", first_trial, 0),
+    ):
         if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
             raise ValueError(f"{name} must be an integer >= {lo}, got {val!r}")
-    if backend not in ("eager", "compiled"):
-        raise ValueError(f"backend must be 'eager' or 'compiled', got {backend!r}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
 
     sizes = {"body": body.batch_size, "controller": controller.batch_size}
     batch = None
@@ -627,53 +762,29 @@ def simulate(
             except RuntimeError as exc:
                 want = f"({n},)" if batch is None else f"({size}, {n})"
                 raise ValueError(
-                    f"initial_state {name} of shape {tuple(t.shape)} does not broadcast "
-                    f"to {want}"
+                    f"initial_state {name} of shape {tuple(t.shape)} does not broadcast to {want}"
                 ) from exc
             out.append(torch.broadcast_to(t, shape).clone())
         theta0, omega0 = out
 
-    eps = (noise.T[:, None, :] * p.noise_std[None]).contiguous()  # (steps-1, size, n)
-    args = (p.mgl, p.ml2, p.theta_min, p.gain, p.target_energy)
-    theta_hist = torch.empty(steps, size, n, dtype=DTYPE)
-    omega_hist = torch.empty_like(theta_hist)
-    torque_hist = torch.empty_like(theta_hist)
-    clamp_hist = torch.zeros(steps, size, n, dtype=torch.bool)
-    theta_hist[0], omega_hist[0] = theta0, omega0
-    theta, omega = theta0, omega0
+    args = (p.mgl, 1.0 / p.ml2, 0.5 * p.ml2, p.theta_min, p.gain, p.target_energy)
     with torch.no_grad():
-        if backend == "eager":
-            for i in range(steps - 1):
-                theta, omega, torque, clamped = _step(theta, omega, eps[i], *args, dt)
-                theta_hist[i + 1], omega_hist[i + 1] = theta, omega
-                torque_hist[i], clamp_hist[i + 1] = torque, clamped
+        if backend == "numba":
+            theta_h, omega_h, clamp_h = _integrate_numba(theta0, omega0, noise, p, dt, steps)
         else:
-            fn = _compiled_chunk()
-            c = COMPILE_CHUNK
-            full = (steps - 1) // c * c
-            for i in range(0, full, c):
-                th, om, tq, cl = fn(theta, omega, eps[i:i + c], *args, dt)
-                theta_hist[i + 1:i + c + 1], omega_hist[i + 1:i + c + 1] = th, om
-                torque_hist[i:i + c], clamp_hist[i + 1:i + c + 1] = tq, cl
-                theta, omega = th[-1], om[-1]
-            if full < steps - 1:
-                th, om, tq, cl = _run_chunk(theta, omega, eps[full:], *args, dt)
-                theta_hist[full + 1:], omega_hist[full + 1:] = th, om
-                torque_hist[full:steps - 1], clamp_hist[full + 1:] = tq, cl
-                theta, omega = th[-1], om[-1]
-        energy = _energy(theta, omega, p.mgl, p.ml2)
-        torque_hist[-1] = p.gain * (p.target_energy - energy) * omega
+            eps = (noise.T[:, None, :] * p.noise_std[None]).contiguous()  # (steps-1, size, n)
+            theta_h, omega_h, clamp_h = _integrate_torch(
+                theta0, omega0, eps, args, dt, steps, backend
+            )
 
     def arrange(x: torch.Tensor) -> torch.Tensor:
-        x = x.permute(1, 2, 0).contiguous()  # (size, n, steps)
         return x if batch is not None else x[0]
 
     return Trajectory(
         time=torch.arange(steps, dtype=DTYPE) * dt,
-        theta=arrange(theta_hist),
-        omega=arrange(omega_hist),
-        torque=arrange(torque_hist),
-        clamped=arrange(clamp_hist),
+        theta=arrange(theta_h),
+        omega=arrange(omega_h),
+        clamped=arrange(clamp_h),
         body=body,
         controller=controller,
         dt=dt,
@@ -715,7 +826,9 @@ def degree_of_optimality(traj: Trajectory, task: str = "swing_up_no_hit") -> tor
     elif task == "swing_up_no_hit":
         r = reward_swing_up_no_hit(traj.theta, traj.body.theta_min)
         tm = torch.as_tensor(traj.body.theta_min, dtype=DTYPE)
-        best = torch.cos(tm).reshape(-1, *([1] * (traj.theta.ndim - 2))) if tm.ndim else torch.cos(tm)
+        best = torch.cos(tm)
+        if tm.ndim:
+            best = best.reshape(-1, *([1] * (traj.theta.ndim - 2)))
     else:
         raise ValueError(f"task must be 'swing_up' or 'swing_up_no_hit', got {task!r}")
     total = r.sum(-1)

@@ -1,0 +1,1 @@
+"""Side-by-side benchmarks: each ``bench_*.py`` has ``main(argv=None) -> dict``."""

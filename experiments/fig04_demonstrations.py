@@ -1,0 +1,138 @@
+"""Paper Fig. 4: typical goal-failed and goal-achieved demonstrations.
+
+The goal-failed demonstrator runs the swing-up controller (G = 0) on the pendulum with
+the infeasible region ``theta_min = pi/8``; the goal-achieved one runs G = theta_min on the
+same pendulum. The figure shows each one's wrapped angle, mechanical energy and phase
+portrait after the transient; the summary gives collision counts, energies and the degree
+of optimality for the swing-up-no-hit task.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+
+import numpy as np
+
+from goalbayes.pendulum import EnergyController, Pendulum, degree_of_optimality, simulate
+from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, script_main
+
+NAME = "fig04_demonstrations"
+DESCRIPTION = "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(ExperimentConfig):
+    """Fig. 4 settings (paper defaults; see DESIGN section 3)."""
+
+    theta_min: float = math.pi / 8
+    noise_std: float = 1.0
+    duration: float = 60.0
+    transient: float = 10.0
+    dt: float = 0.01
+    num_trials: int = 5
+    plot_seconds: float = 10.0
+    seed: int = 1
+
+    def validate(self) -> None:
+        super().validate()
+        if not 0.0 < self.theta_min < math.pi:
+            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
+        if self.noise_std < 0:
+            raise ConfigError(f"noise_std must be >= 0, got {self.noise_std}")
+        if self.dt <= 0:
+            raise ConfigError(f"dt must be > 0, got {self.dt}")
+        if not 0 <= self.transient < self.duration:
+            raise ConfigError(f"transient must be in [0, duration), got {self.transient}")
+        if self.num_trials < 1:
+            raise ConfigError(f"num_trials must be >= 1, got {self.num_trials}")
+        if self.plot_seconds <= 0:
+            raise ConfigError(f"plot_seconds must be > 0, got {self.plot_seconds}")
+
+    def smoke(self) -> Config:
+        return dataclasses.replace(
+            self, duration=15.0, transient=5.0, num_trials=2, plot_seconds=5.0
+        )
+
+
+def main(config: Config, run: RunDir) -> dict:
+    """Simulate both demonstrators, draw Fig. 4, return the summary."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    body = Pendulum(theta_min=config.theta_min, noise_std=config.noise_std)
+    demos = {
+        "goal_failed": EnergyController(0.0),
+        "goal_achieved": EnergyController(config.theta_min),
+    }
+    kept_minutes = (config.duration - config.transient) / 60.0
+    summary: dict = {"theta_min": config.theta_min, "demonstrators": {}}
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), constrained_layout=True)
+    for row, (name, ctrl) in enumerate(demos.items()):
+        seed = config.seed if name == "goal_failed" else config.seed + 1
+        traj = simulate(
+            body,
+            ctrl,
+            duration=config.duration,
+            dt=config.dt,
+            num_trials=config.num_trials,
+            seed=seed,
+        ).drop(config.transient)
+        energy = traj.energy().numpy()
+        target = body.mass * body.gravity * body.length * (math.cos(ctrl.goal) - 1.0)
+        summary["demonstrators"][name] = {
+            "goal": ctrl.goal,
+            "target_energy": target,
+            "hits_per_minute": float(traj.hits.double().mean() / kept_minutes),
+            "clamped_fraction": float(traj.clamped.double().mean()),
+            "mean_energy": float(energy.mean()),
+            "sd_energy": float(energy.std()),
+            "degree_of_optimality": float(degree_of_optimality(traj).mean()),
+            "min_abs_wrapped_angle": float(traj.wrapped_theta.abs().min()),
+        }
+        n = int(round(config.plot_seconds / config.dt))
+        t = traj.time[:n].numpy()
+        th = traj.wrapped_theta[0, :n].numpy().copy()
+        om = traj.omega[0, :n].numpy().copy()
+        jumps = np.flatnonzero(np.abs(np.diff(th)) > math.pi) + 1  # break lines at +-pi
+        th, om, t = (np.insert(a, jumps, np.nan) for a in (th, om, t))
+        en = np.insert(energy[0, :n], jumps, np.nan)
+        ax = axes[row, 0]
+        ax.plot(t, th, lw=0.8)
+        for s in (-1, 1):
+            ax.axhline(s * config.theta_min, ls="--", c="k", lw=0.8)
+        ax.set(
+            xlabel="time (s)",
+            ylabel="angle (rad)",
+            ylim=(-math.pi, math.pi),
+            title=f"{name.replace('_', '-')} (G = {ctrl.goal:.3f})",
+        )
+        ax = axes[row, 1]
+        ax.plot(t, en, lw=0.8)
+        ax.axhline(target, ls=":", c="C3", lw=1, label="E(G, 0)")
+        ax.axhline(
+            body.mass * body.gravity * body.length * (math.cos(config.theta_min) - 1),
+            ls="--",
+            c="k",
+            lw=0.8,
+            label="E(theta_min, 0)",
+        )
+        ax.set(xlabel="time (s)", ylabel="mechanical energy")
+        ax.legend(loc="lower right", fontsize=8)
+        ax = axes[row, 2]
+        ax.plot(th, om, lw=0.5)
+        for s in (-1, 1):
+            ax.axvline(s * config.theta_min, ls="--", c="k", lw=0.8)
+        ax.set(xlabel="angle (rad)", ylabel="angular velocity (rad/s)", xlim=(-math.pi, math.pi))
+    run.save_figure("fig04_demonstrations.png", fig)
+    summary["figure"] = "fig04_demonstrations.png"
+    summary["samples_per_trial"] = int(traj.num_steps)
+    summary["num_trials"] = config.num_trials
+    return summary
+
+
+if __name__ == "__main__":
+    sys.exit(script_main(NAME, Config, main))

@@ -1,0 +1,163 @@
+"""Observation features of pendulum movements and time-delay embedding (paper 3.2).
+
+Every function takes arrays whose *last* axis (or last two, for multivariate series)
+is time, so they apply unchanged to a single trial, a batch of trials or a grid of
+trials. Inputs may be numpy arrays or torch tensors; outputs are float64 numpy arrays
+(features feed scikit-learn, scipy and the KD-tree) unless stated otherwise.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+__all__ = [
+    "acceleration",
+    "delay_embed",
+    "finite_difference",
+    "jerk",
+    "mechanical_energy",
+    "spectral_peaks",
+    "velocity",
+]
+
+
+def _as_array(x: Any, name: str, min_ndim: int) -> np.ndarray:
+    if isinstance(x, torch.Tensor):
+        x = x.detach().cpu().numpy()
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a numeric array") from exc
+    if arr.ndim < min_ndim:
+        raise ValueError(
+            f"{name} must have at least {min_ndim} dimension(s), got shape {arr.shape}"
+        )
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} contains NaN or inf")
+    return arr
+
+
+def delay_embed(x: Any, lags: int) -> np.ndarray:
+    """Time-delay embedding of a multivariate series.
+
+    Row ``t`` of the output is ``(x_t, x_{t+1}, ..., x_{t+lags-1})`` flattened, the
+    paper's ``(x_t, y_t, x_{t+1}, y_{t+1}, ...)`` ordering.
+
+    Args:
+        x: ``(..., T, D)`` series (time on the second-to-last axis).
+        lags: Number of delays ``k >= 1`` (the paper's k; 20 gives 40-D for positions).
+
+    Returns:
+        ``(..., T - lags + 1, D * lags)`` float64 array.
+
+    Raises:
+        ValueError: if ``x`` has rank < 2, ``lags < 1`` or ``lags > T``.
+    """
+    arr = _as_array(x, "x", 2)
+    if isinstance(lags, bool) or not isinstance(lags, (int, np.integer)) or lags < 1:
+        raise ValueError(f"lags must be an integer >= 1, got {lags!r}")
+    t, d = arr.shape[-2], arr.shape[-1]
+    if lags > t:
+        raise ValueError(f"lags={lags} exceeds the series length T={t}")
+    windows = np.lib.stride_tricks.sliding_window_view(arr, lags, axis=-2)  # (..., T-k+1, D, k)
+    windows = np.swapaxes(windows, -1, -2)  # (..., T-k+1, k, D)
+    return np.ascontiguousarray(windows.reshape(*arr.shape[:-2], t - lags + 1, d * lags))
+
+
+def finite_difference(x: Any, order: int = 1, dt: float = 1.0) -> np.ndarray:
+    """Forward differences of ``order`` along the last axis, divided by ``dt**order``.
+
+    Args:
+        x: ``(..., T)`` series.
+        order: 1 (velocity), 2 (acceleration), 3 (jerk), ...
+        dt: Sampling interval; 1 gives the paper's plain differences.
+
+    Returns:
+        ``(..., T - order)`` array.
+    """
+    arr = _as_array(x, "x", 1)
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
+        raise ValueError(f"order must be an integer >= 1, got {order!r}")
+    if arr.shape[-1] <= order:
+        raise ValueError(f"a series of length {arr.shape[-1]} has no difference of order {order}")
+    if not np.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt must be > 0, got {dt}")
+    return np.diff(arr, n=order, axis=-1) / dt**order
+
+
+def velocity(theta: Any, dt: float = 1.0) -> np.ndarray:
+    """First difference of the (unwrapped) angle, ``(..., T-1)``."""
+    return finite_difference(theta, 1, dt)
+
+
+def acceleration(theta: Any, dt: float = 1.0) -> np.ndarray:
+    """Second difference of the angle, ``(..., T-2)``."""
+    return finite_difference(theta, 2, dt)
+
+
+def jerk(theta: Any, dt: float = 1.0) -> np.ndarray:
+    """Third difference of the angle, ``(..., T-3)``."""
+    return finite_difference(theta, 3, dt)
+
+
+def spectral_peaks(
+    theta: Any, dt: float, *, window: float = 5.0, num_peaks: int = 1, step: int = 1
+) -> np.ndarray:
+    """Frequencies of largest power in a moving window (the paper's power-spectrum feature).
+
+    The angle in each window of ``window`` seconds is mean-removed, Hann-tapered and
+    Fourier transformed; the ``num_peaks`` spectral peaks (local maxima, DC excluded)
+    of largest power,
+    in decreasing order of power, form the feature of the window's first sample.
+    The series is ``sin``-``cos`` agnostic: pass the angle (unwrapped or wrapped) or a
+    position coordinate.
+
+    Args:
+        theta: ``(..., T)`` series.
+        dt: Sampling interval (s).
+        window: Window length (s); the paper uses 5 s.
+        num_peaks: How many peak frequencies per window.
+        step: Hop between windows, in samples.
+
+    Returns:
+        ``(..., (T - w) // step + 1, num_peaks)`` frequencies in Hz, ``w = round(window/dt)``.
+    """
+    arr = _as_array(theta, "theta", 1)
+    if not np.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt must be > 0, got {dt}")
+    w = int(round(window / dt))
+    if w < 4 or w > arr.shape[-1]:
+        raise ValueError(
+            f"window={window} s is {w} samples; it needs 4 <= samples <= T={arr.shape[-1]}"
+        )
+    if num_peaks < 1 or num_peaks > w // 2:
+        raise ValueError(f"num_peaks must be in [1, {w // 2}], got {num_peaks}")
+    if step < 1:
+        raise ValueError(f"step must be >= 1, got {step}")
+    frames = np.lib.stride_tricks.sliding_window_view(arr, w, axis=-1)[..., ::step, :]
+    frames = frames - frames.mean(-1, keepdims=True)
+    power = np.abs(np.fft.rfft(frames * np.hanning(w), axis=-1)) ** 2
+    # Peaks are local maxima of the spectrum (so a main lobe's shoulder bins are not
+    # counted as further peaks); DC is excluded. Non-peak bins rank below every peak.
+    is_peak = np.zeros(power.shape, dtype=bool)
+    is_peak[..., 1:-1] = (power[..., 1:-1] > power[..., :-2]) & (power[..., 1:-1] >= power[..., 2:])
+    is_peak[..., -1] = power[..., -1] > power[..., -2]
+    power = np.where(is_peak, power, -1.0 / (1.0 + power))
+    power[..., 0] = -np.inf
+    freqs = np.fft.rfftfreq(w, dt)
+    idx = np.argsort(-power, axis=-1, kind="stable")[..., :num_peaks]
+    return freqs[idx]
+
+
+def mechanical_energy(
+    theta: Any, omega: Any, mass: float = 1.0, length: float = 1.0, gravity: float = 9.8
+) -> np.ndarray:
+    """``E = 0.5 m l^2 omega^2 + m g l (cos theta - 1)`` (paper eq. 2.2), same shape as theta."""
+    th = _as_array(theta, "theta", 0)
+    om = _as_array(omega, "omega", 0)
+    if th.shape != om.shape:
+        raise ValueError(f"theta {th.shape} and omega {om.shape} must have the same shape")
+    return 0.5 * mass * length**2 * om**2 + mass * gravity * length * (np.cos(th) - 1.0)
