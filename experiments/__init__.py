@@ -17,6 +17,7 @@ EXPERIMENTS: dict[str, str] = {
     "fig04_demonstrations": (
         "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"
     ),
+    "fig13_irl": "Fig. 13: MaxEnt IRL reward map of the goal-failed demonstration (64 x 64)",
 }
 
 

@@ -1,0 +1,203 @@
+"""Paper Fig. 13: the MaxEnt IRL reward of the goal-failed demonstration.
+
+The goal-failed demonstrator (G = 0 on the pendulum with ``theta_min = pi/8``) is
+tile-coded into 64 x 64 tiles of ``(-pi, pi] x (-2 pi, 2 pi]`` and sampled every 3 steps;
+MaxEnt IRL (:func:`goalbayes.irl.fit_maxent_irl`) fits one reward per tile. The figure
+shows the reward heat map (angle x velocity) with the bounds ``+-theta_min`` dashed, the
+highest-reward tile and the true goal ``(0, 0)`` marked, next to the visit frequencies
+it was fitted to. The summary gives where the highest reward is, the reward at
+``(0, 0)`` and the rank of the true goal's tile.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+
+import numpy as np
+from scipy.stats import spearmanr
+
+from goalbayes.irl import START_STATES, fit_maxent_irl
+from goalbayes.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+
+NAME = "fig13_irl"
+DESCRIPTION = "Fig. 13: MaxEnt IRL reward map of the goal-failed demonstration (64 x 64 tiles)"
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(ExperimentConfig):
+    """Fig. 13 settings (paper section 4.4; the IRL choices are documented in irl.py)."""
+
+    goal: float = 0.0
+    theta_min: float = math.pi / 8
+    noise_std: float = 1.0
+    duration: float = 60.0
+    transient: float = 10.0
+    dt: float = 0.01
+    num_trials: int = 1
+    tiles: tuple[int, int] = (64, 64)
+    every: int = 3
+    horizon: int = 60
+    num_actions: int = 9
+    samples_per_tile: int = 32
+    start_states: str = "uniform"
+    l2: float = 1e-4
+    tol: float = 1e-3
+    max_iter: int = 500
+    seed: int = 1
+
+    def validate(self) -> None:
+        super().validate()
+        if not 0.0 <= self.theta_min < math.pi:
+            raise ConfigError(f"theta_min must be in [0, pi), got {self.theta_min}")
+        if not math.isfinite(self.goal):
+            raise ConfigError(f"goal must be finite, got {self.goal}")
+        if self.noise_std < 0:
+            raise ConfigError(f"noise_std must be >= 0, got {self.noise_std}")
+        if self.dt <= 0:
+            raise ConfigError(f"dt must be > 0, got {self.dt}")
+        if not 0 <= self.transient < self.duration:
+            raise ConfigError(f"transient must be in [0, duration), got {self.transient}")
+        for key in ("num_trials", "every", "num_actions", "samples_per_tile", "max_iter"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"{key} must be >= 1, got {getattr(self, key)}")
+        if self.num_actions < 2:
+            raise ConfigError(f"num_actions must be >= 2, got {self.num_actions}")
+        if min(self.tiles) < 1:
+            raise ConfigError(f"tiles must be positive, got {self.tiles}")
+        if self.horizon < 2:
+            raise ConfigError(f"horizon must be >= 2, got {self.horizon}")
+        kept = round((self.duration - self.transient) / self.dt) // self.every
+        if kept < self.horizon:
+            raise ConfigError(
+                f"horizon={self.horizon} exceeds the {kept} sampled states of a trial"
+            )
+        if self.start_states not in START_STATES:
+            raise ConfigError(f"start_states must be one of {START_STATES}")
+        if self.l2 < 0 or self.tol <= 0:
+            raise ConfigError("l2 must be >= 0 and tol > 0")
+
+    def smoke(self) -> Config:
+        return dataclasses.replace(self, samples_per_tile=8, max_iter=100)
+
+
+def _near_bound(angle: float, velocity: float, theta_min: float, width: float) -> bool:
+    """In one of the two angle tiles just outside a bound, |omega| <= 2 rad/s."""
+    return theta_min < abs(angle) < theta_min + 2.0 * width and abs(velocity) <= 2.0
+
+
+def main(config: Config, run: RunDir) -> dict:
+    """Simulate the demonstration, fit MaxEnt IRL, draw Fig. 13, return the summary."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    body = Pendulum(theta_min=config.theta_min, noise_std=config.noise_std)
+    demo = simulate(
+        body,
+        EnergyController(config.goal),
+        duration=config.duration,
+        dt=config.dt,
+        num_trials=config.num_trials,
+        seed=config.seed,
+    ).drop(config.transient)
+    res = fit_maxent_irl(
+        demo,
+        tiles=config.tiles,
+        every=config.every,
+        horizon=config.horizon,
+        num_actions=config.num_actions,
+        samples_per_tile=config.samples_per_tile,
+        start_states=config.start_states,
+        l2=config.l2,
+        tol=config.tol,
+        max_iter=config.max_iter,
+        seed=child_seed(config.seed, "irl-mdp") % (2**31),
+    )
+    best = res.argmax()
+    goal = res.rank_of(config.goal, 0.0)
+    width = 2.0 * math.pi / config.tiles[0]
+    visited = res.empirical_frequency > 0
+    rho = float(spearmanr(res.empirical_frequency[visited], res.reward[visited]).correlation)
+    bounds = {
+        name: res.rank_of(sign * config.theta_min, 0.0)
+        for name, sign in (("plus", 1.0), ("minus", -1.0))
+    }
+    run.write_npz(
+        "fig13_reward.npz",
+        reward=res.reward,
+        angle_edges=res.angle_edges,
+        velocity_edges=res.velocity_edges,
+        empirical_frequency=res.empirical_frequency,
+        expected_frequency=res.expected_frequency,
+        actions=res.actions,
+    )
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
+    extent = (
+        res.angle_edges[0],
+        res.angle_edges[-1],
+        res.velocity_edges[0],
+        res.velocity_edges[-1],
+    )
+    lo = float(np.percentile(res.reward, 1.0))
+    im = axes[0].imshow(
+        res.reward.T,
+        origin="lower",
+        extent=extent,
+        aspect="auto",
+        cmap="viridis",
+        vmin=lo,
+        vmax=float(res.reward.max()),
+    )
+    fig.colorbar(im, ax=axes[0], label="reward (MaxEnt IRL, mean 0)")
+    freq = np.where(visited, res.empirical_frequency, np.nan)
+    im2 = axes[1].imshow(
+        np.log10(freq).T, origin="lower", extent=extent, aspect="auto", cmap="magma"
+    )
+    fig.colorbar(im2, ax=axes[1], label="log10 visit frequency (demonstration)")
+    for ax in axes:
+        for s in (-1, 1):
+            ax.axvline(s * config.theta_min, ls="--", c="w", lw=1.0)
+        ax.plot(best["angle"], best["velocity"], "r+", ms=14, mew=2, label="highest reward")
+        ax.plot(config.goal, 0.0, "wx", ms=10, mew=2, label=f"true goal G = {config.goal:g}")
+        ax.set(xlabel="angle theta (rad)", ylabel="angular velocity (rad/s)")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title(
+        f"IRL reward, goal-failed demonstration (G = {config.goal:g}, "
+        f"theta_min = {config.theta_min:.3f})"
+    )
+    axes[1].set_title(f"{int(visited.sum())} visited tiles; Spearman(freq, reward) = {rho:.2f}")
+    run.save_figure("fig13_irl.png", fig)
+
+    return {
+        "goal": config.goal,
+        "theta_min": config.theta_min,
+        "num_trials": config.num_trials,
+        "num_sampled_states": int(res.num_windows + (res.horizon - 1) * config.num_trials),
+        "argmax": best,
+        "argmax_near_bound": _near_bound(best["angle"], best["velocity"], config.theta_min, width),
+        "top_tiles": res.top_tiles(5),
+        "reward_at_origin": res.reward_at(0.0, 0.0),
+        "true_goal_tile": goal,
+        "bound_tiles": bounds,
+        "reward_max": float(res.reward.max()),
+        "reward_min": float(res.reward.min()),
+        "visited_tiles": int(visited.sum()),
+        "frequency_reward_spearman": rho,
+        "converged": res.converged,
+        "n_iter": res.n_iter,
+        "n_evals": res.fit.n_evals,
+        "residual": res.residual,
+        "tol": res.tol,
+        "feature_mismatch": res.feature_mismatch,
+        "fit_seconds": res.seconds,
+        "figure": "fig13_irl.png",
+    }
+
+
+if __name__ == "__main__":
+    sys.exit(script_main(NAME, Config, main))
