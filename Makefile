@@ -41,5 +41,21 @@ format: $(VENV)/.stamp-dev
 	$(BIN)/ruff check --fix .
 	$(BIN)/ruff format .
 
+# Full paper runs (minutes each); results in runs/NAME/.
+completion: $(VENV)/.stamp-base
+	$(BIN)/goalbayes run fig10_completion --out runs/fig10_completion
+	$(BIN)/goalbayes run fig11_hypothetical_bounds --out runs/fig11_hypothetical_bounds
+	$(BIN)/goalbayes run fig12_single_shot --out runs/fig12_single_shot
+	$(BIN)/goalbayes run completion_ablations --out runs/completion_ablations
+
+recognition: $(VENV)/.stamp-base
+	$(BIN)/goalbayes run fig06_recognition --out runs/fig06_recognition
+
+irl: $(VENV)/.stamp-base
+	$(BIN)/goalbayes run fig13_irl --out runs/fig13_irl
+
+reproduce: $(VENV)/.stamp-base
+	$(BIN)/goalbayes reproduce --out runs/reproduce
+
 clean:
 	rm -rf $(VENV) build *.egg-info runs .pytest_cache

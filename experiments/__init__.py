@@ -17,7 +17,16 @@ EXPERIMENTS: dict[str, str] = {
     "fig04_demonstrations": (
         "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"
     ),
+    "fig10_completion": (
+        "Fig. 10: DoF-dynamics log-likelihood over the goal G, three imitator bodies"
+    ),
+    "fig11_hypothetical_bounds": "Fig. 11: log-likelihood over G under hypothetical bounds",
+    "fig12_single_shot": "Fig. 12: single-shot completion from 30 one-swing demonstrations",
+    "completion_ablations": "Ablation table of Fig. 10: K, noise, lags, pseudocount, direction",
     "fig13_irl": "Fig. 13: MaxEnt IRL reward map of the goal-failed demonstration (64 x 64)",
+    "goal_posterior": "Main job: posterior over the goal G of a demonstration (grid/SVI/IS)",
+    "goal_targets": "P(G < theta_min) over demonstration seeds, goal-failed vs goal-achieved",
+    "sbc_goal": "Simulation-based calibration of the goal posterior (rank histograms)",
 }
 
 

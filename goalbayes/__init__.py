@@ -15,11 +15,23 @@ from goalbayes.pendulum import (  # noqa: E402
     simulate,
 )
 
+
+def __getattr__(name: str):
+    # The package face re-exports the default goal model's entry point lazily, so that
+    # ``import goalbayes`` stays light (no Pyro import) until inference is used.
+    if name == "infer_goal":
+        from goalbayes.models.goal import infer_goal
+
+        return infer_goal
+    raise AttributeError(f"module 'goalbayes' has no attribute {name!r}")
+
+
 __all__ = [
     "EnergyController",
     "Pendulum",
     "Trajectory",
     "ZeroController",
+    "infer_goal",
     "simulate",
     "__version__",
 ]

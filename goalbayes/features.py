@@ -15,10 +15,12 @@ import torch
 
 __all__ = [
     "acceleration",
+    "bottom_passages",
     "delay_embed",
     "finite_difference",
     "jerk",
     "mechanical_energy",
+    "one_swing",
     "spectral_peaks",
     "velocity",
 ]
@@ -161,3 +163,42 @@ def mechanical_energy(
     if th.shape != om.shape:
         raise ValueError(f"theta {th.shape} and omega {om.shape} must have the same shape")
     return 0.5 * mass * length**2 * om**2 + mass * gravity * length * (np.cos(th) - 1.0)
+
+
+def bottom_passages(theta: Any) -> np.ndarray:
+    """Indices ``t`` at which the pendulum passes the bottom between samples ``t-1`` and ``t``.
+
+    The bottom is ``theta = pi (mod 2 pi)``; a passage is a change of the turn index
+    ``floor((theta - pi) / 2 pi)`` of the unwrapped angle.
+
+    Args:
+        theta: ``(T,)`` unwrapped angle.
+
+    Returns:
+        Sorted int array of sample indices.
+    """
+    th = _as_array(theta, "theta", 1)
+    if th.ndim != 1:
+        raise ValueError(f"theta must be 1-D, got shape {th.shape}")
+    turn = np.floor((th - np.pi) / (2.0 * np.pi))
+    return np.flatnonzero(np.diff(turn) != 0) + 1
+
+
+def one_swing(theta: Any, start: int = 0) -> slice:
+    """The first complete swing at or after sample ``start``.
+
+    A *swing* (the paper's single-shot movement, 4.3) goes from the bottom up to its
+    highest point and back to the bottom: the samples from one bottom passage up to
+    and including the next.
+
+    Returns:
+        The slice of samples of that swing.
+
+    Raises:
+        ValueError: if there is no complete swing after ``start``.
+    """
+    passages = bottom_passages(theta)
+    passages = passages[passages >= start]
+    if passages.size < 2:
+        raise ValueError(f"no complete swing after sample {start}")
+    return slice(int(passages[0]), int(passages[1]) + 1)

@@ -18,6 +18,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime as _dt
+import fcntl
+import hashlib
+import io
 import json
 import math
 import os
@@ -29,9 +32,13 @@ import time
 import tomllib
 import types
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from goalbayes.cache import Cache
+    from goalbayes.executors import Executor
 
 import numpy as np
 
@@ -49,6 +56,7 @@ __all__ = [
     "manifest",
     "numpy_rng",
     "script_main",
+    "toml_from_config",
 ]
 
 
@@ -274,6 +282,42 @@ def load_config(cls: type[ExperimentConfig], path: str | os.PathLike) -> Experim
     return config_from_mapping(cls, data)
 
 
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return {"inf": "inf", "-inf": "-inf"}.get(repr(value), "nan")
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise ConfigError(f"cannot write {value!r} as TOML")
+
+
+def toml_from_config(config: ExperimentConfig, header: str = "") -> str:
+    """The TOML text of a config, one ``key = value`` line per field (round-trips through
+    :func:`load_config`). ``None`` fields are written as comments."""
+    lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if value is None:
+            lines.append(f"# {f.name} = (unset)")
+        else:
+            lines.append(f"{f.name} = {_toml_value(value)}")
+    return "\n".join(lines) + "\n"
+
+
+def config_digest(config: ExperimentConfig | Mapping[str, Any], length: int = 10) -> str:
+    """Short stable hash of a config's fields (the default run directory's suffix)."""
+    data = config.to_dict() if isinstance(config, ExperimentConfig) else dict(config)
+    text = json.dumps(_jsonable(data), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:length]
+
+
 # --------------------------------------------------------------------------- manifests
 def _git_commit() -> str | None:
     here = Path(__file__).resolve().parent
@@ -317,10 +361,44 @@ def manifest(seed: int, **extra: Any) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- run dirs
-class RunDir:
-    """A run directory; every file written through it is written atomically."""
+def _npz_bytes(arrays: Mapping[str, Any]) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    return buf.getvalue()
 
-    def __init__(self, path: str | os.PathLike) -> None:
+
+def _load_npz(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+_KEY_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-=.+")
+
+
+def _check_key(key: str) -> str:
+    if not key or not set(key) <= _KEY_CHARS or key.startswith("."):
+        raise ValueError(f"cell key {key!r} must be a non-empty file-name-safe string")
+    return key
+
+
+class RunDir:
+    """A run directory; every file written through it is written atomically.
+
+    Args:
+        path: The directory (created).
+        executor: Where :meth:`grid` runs cells (default: serial, in this process).
+        cache: Content-addressed cache of expensive intermediate values, or None.
+        progress: Draw progress bars (default: only when stderr is a terminal).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        executor: Executor | None = None,
+        cache: Cache | None = None,
+        progress: bool | None = None,
+    ) -> None:
         self.path = Path(path)
         try:
             self.path.mkdir(parents=True, exist_ok=True)
@@ -328,9 +406,30 @@ class RunDir:
             raise ConfigError(f"cannot create run directory {self.path}: {exc.strerror}") from exc
         if not os.access(self.path, os.W_OK):
             raise ConfigError(f"run directory {self.path} is not writable")
+        self._executor = executor
+        self.cache = cache
+        self.progress = progress
+        #: Cells computed / resumed by :meth:`grid` in this process.
+        self.cell_stats = {"computed": 0, "resumed": 0}
+
+    @property
+    def executor(self) -> Executor:
+        if self._executor is None:
+            from goalbayes.executors import SerialExecutor
+
+            self._executor = SerialExecutor()
+        return self._executor
 
     def __truediv__(self, name: str) -> Path:
         return self.path / name
+
+    def subdir(self, name: str) -> RunDir:
+        """A run directory below this one sharing its executor, cache and progress."""
+        sub = RunDir(
+            self.path / name, executor=self._executor, cache=self.cache, progress=self.progress
+        )
+        sub.cell_stats = self.cell_stats
+        return sub
 
     def write_json(self, name: str, obj: Any) -> Path:
         return atomic_write_json(self.path / name, obj)
@@ -338,16 +437,122 @@ class RunDir:
     def write_text(self, name: str, text: str) -> Path:
         return atomic_write_text(self.path / name, text)
 
+    def write_npz(self, name: str, **arrays: Any) -> Path:
+        """Atomic ``np.savez``."""
+        return atomic_write_bytes(self.path / name, _npz_bytes(arrays))
+
     def save_figure(self, name: str, fig: Any) -> Path:
         return save_figure(fig, self.path / name)
+
+    def grid(
+        self,
+        fn: Callable[[Any, Any], Mapping[str, Any]],
+        shared: Any,
+        cells: Sequence[tuple[str, Any]],
+        *,
+        name: str = "grid",
+    ) -> dict[str, dict[str, np.ndarray]]:
+        """Run the cells of a grid, each stored as ``cells/<name>/<key>.npz``, resumably.
+
+        A cell whose file exists is loaded instead of computed, so a killed run started
+        again recomputes only the unfinished cells. Each result is written atomically as
+        soon as it arrives, whatever the order in which the executor finishes cells.
+
+        Args:
+            fn: Module-level (picklable) ``fn(shared, args) -> {name: array-like}``.
+            shared: Read-only object every cell needs, sent to each worker once.
+            cells: ``(key, args)`` pairs; keys are unique file-name-safe strings.
+            name: Sub-folder of ``cells/`` (one per grid of the run).
+
+        Returns:
+            ``{key: {name: ndarray}}`` in the order of ``cells``.
+        """
+        from goalbayes.executors import Progress
+
+        keys = [_check_key(k) for k, _ in cells]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"grid {name!r} has duplicate cell keys")
+        folder = self.path / "cells" / _check_key(name)
+        results: dict[str, dict[str, np.ndarray]] = {}
+        todo = []
+        for key, args in cells:
+            p = folder / f"{key}.npz"
+            if p.exists():
+                try:
+                    results[key] = _load_npz(p)
+                    continue
+                except (OSError, ValueError, EOFError):  # unreadable: recompute
+                    pass
+            todo.append((key, args))
+        self.cell_stats["resumed"] += len(cells) - len(todo)
+        bar = Progress(len(cells), name, enabled=self.progress, initial=len(cells) - len(todo))
+        try:
+            for key, res in self.executor.map_cells(fn, shared, todo):
+                arrays = {k: np.asarray(v) for k, v in res.items()}
+                atomic_write_bytes(folder / f"{key}.npz", _npz_bytes(arrays))
+                results[key] = arrays
+                self.cell_stats["computed"] += 1
+                bar.update()
+        finally:
+            bar.close()
+        return {k: results[k] for k in keys}
 
     def __repr__(self) -> str:
         return f"RunDir({str(self.path)!r})"
 
 
-def default_run_path(name: str, root: str | os.PathLike = "runs") -> Path:
+def default_run_path(
+    name: str, config: ExperimentConfig | None = None, root: str | os.PathLike = "runs"
+) -> Path:
+    """``runs/NAME-<config hash>``: the same command resumes the same directory.
+
+    Without a config, a timestamped ``runs/NAME-YYYYmmdd-HHMMSS``.
+    """
+    if config is not None:
+        return Path(root) / f"{name}-{config_digest(config)}"
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     return Path(root) / f"{name}-{stamp}"
+
+
+def _remove_stale_temporaries(root: Path) -> int:
+    n = 0
+    for p in root.rglob(".*.tmp"):
+        try:
+            p.unlink()
+            n += 1
+        except OSError:
+            pass
+    return n
+
+
+class _RunLock:
+    """An exclusive ``flock`` on ``<run>/.lock`` (released by the kernel if killed)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path / ".lock"
+        self.fh = None
+
+    def __enter__(self) -> _RunLock:
+        self.fh = open(self.path, "a")  # noqa: SIM115 - held for the run's lifetime
+        try:
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            self.fh.close()
+            raise ConfigError(
+                f"run directory {self.path.parent} is in use by another process"
+            ) from exc
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.fh is not None:
+            self.path.unlink(missing_ok=True)
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
+            self.fh.close()
+
+
+def _config_diff(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
+    keys = set(old) | set(new)
+    return sorted(k for k in keys if old.get(k, object()) != new.get(k, object()))
 
 
 def execute(
@@ -355,23 +560,73 @@ def execute(
     main: Callable[[Any, RunDir], Mapping[str, Any]],
     config: ExperimentConfig,
     out: str | os.PathLike | None = None,
+    *,
+    executor: Executor | None = None,
+    cache: Cache | None = None,
+    progress: bool | None = None,
+    fresh: bool = False,
 ) -> tuple[RunDir, dict[str, Any]]:
     """Run ``main(config, run)`` in a run directory and record config, manifest and summary.
+
+    Re-running into a directory that holds the same config resumes it (finished grid
+    cells are kept); a directory holding a different config is refused, unless
+    ``fresh`` (its stored cells are then deleted first).
+
+    Args:
+        name: Experiment name.
+        main: ``main(config, run) -> summary``.
+        config: The effective config (saved as ``config.json``).
+        out: Run directory (default :func:`default_run_path` of the config).
+        executor: Executor of the run's grids (default serial).
+        cache: Cache of intermediate values (default none).
+        progress: Progress bars on/off (default: on a terminal only).
+        fresh: Discard stored cells and any previous config in ``out``.
 
     Returns:
         The run directory and the summary dict.
     """
-    run = RunDir(out if out is not None else default_run_path(name))
-    run.write_json("config.json", {"experiment": name, **config.to_dict()})
-    start = time.perf_counter()
-    started = _dt.datetime.now(_dt.UTC).isoformat()
-    summary = dict(main(config, run))
-    wall = time.perf_counter() - start
-    run.write_json("summary.json", summary)
-    run.write_json(
-        "manifest.json",
-        manifest(config.seed, experiment=name, started=started, wall_time_s=round(wall, 3)),
+    run = RunDir(
+        out if out is not None else default_run_path(name, config),
+        executor=executor,
+        cache=cache,
+        progress=progress,
     )
+    effective = {"experiment": name, **config.to_dict()}
+    with _RunLock(run.path):
+        _remove_stale_temporaries(run.path)
+        previous = run / "config.json"
+        if previous.exists() and not fresh:
+            try:
+                old = json.loads(previous.read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                old = None
+            if old != json.loads(json.dumps(_jsonable(effective))):
+                diff = _config_diff(old or {}, _jsonable(effective)) if old else ["config.json"]
+                raise ConfigError(
+                    f"run directory {run.path} holds a run with a different config "
+                    f"({', '.join(diff)}); use another --out or --fresh"
+                )
+        if fresh:
+            import shutil
+
+            shutil.rmtree(run / "cells", ignore_errors=True)
+        run.write_json("config.json", effective)
+        start = time.perf_counter()
+        started = _dt.datetime.now(_dt.UTC).isoformat()
+        summary = dict(main(config, run))
+        wall = time.perf_counter() - start
+        run.write_json("summary.json", summary)
+        extra: dict[str, Any] = {"cells": dict(run.cell_stats)}
+        if executor is not None:
+            extra.update(executor.describe())
+        if cache is not None:
+            extra["cache"] = cache.stats()
+        run.write_json(
+            "manifest.json",
+            manifest(
+                config.seed, experiment=name, started=started, wall_time_s=round(wall, 3), **extra
+            ),
+        )
     return run, summary
 
 
@@ -386,7 +641,7 @@ def script_main(
     parser.add_argument("--smoke", action="store_true", help="seconds-long CI variant")
     parser.add_argument("--seed", type=int, default=None, help="override the config seed")
     parser.add_argument("--config", default=None, help="TOML config file")
-    parser.add_argument("--out", default=None, help="run directory (default runs/NAME-TIME)")
+    parser.add_argument("--out", default=None, help="run directory (default runs/NAME-HASH)")
     args = parser.parse_args(argv)
     try:
         cfg = load_config(config_cls, args.config) if args.config else config_cls()

@@ -32,3 +32,174 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
     assert "nonsense_key" in err and err.count("\n") == 1
     assert main(["run", "fig04_demonstrations", "--config", str(tmp_path / "no.toml")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- issue 8
+import os  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import goalbayes.experiments as experiments  # noqa: E402
+from goalbayes.cli import build_parser  # noqa: E402
+from goalbayes.runs import load_config  # noqa: E402
+
+CONFIG_DIR = Path(experiments.__file__).parent / "configs"
+#: configs/*.toml written by `goalbayes config NAME` and kept equal to the defaults.
+GENERATED_CONFIGS = (
+    "fig04_demonstrations",
+    "fig10_completion",
+    "fig11_hypothetical_bounds",
+    "fig12_single_shot",
+    "completion_ablations",
+)
+
+
+def _one_line_error(capsys, *needles):
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for n in needles:
+        assert n in err, err
+    return err
+
+
+def test_every_command_has_help(capsys):
+    parser = build_parser()
+    for cmd in ("demo", "infer", "list", "run", "config", "reproduce", "compare"):
+        with pytest.raises(SystemExit) as exc:
+            parser.parse_args([cmd, "--help"])
+        assert exc.value.code == 0
+        assert "usage: goalbayes " + cmd in capsys.readouterr().out
+
+
+def test_list_shows_every_registered_experiment(capsys):
+    assert main(["list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(experiments.EXPERIMENTS)
+    assert {ln.split()[0] for ln in lines} == set(experiments.EXPERIMENTS)
+
+
+@pytest.mark.parametrize("name", GENERATED_CONFIGS)
+def test_default_config_files_match_the_defaults(name, capsys):
+    module = experiments.load(name)
+    path = CONFIG_DIR / f"{name}.toml"
+    assert load_config(module.Config, path) == module.Config(), (
+        f"{path} is stale: regenerate it with `goalbayes config {name} > {path}`"
+    )
+    assert main(["config", name]) == 0
+    assert capsys.readouterr().out == path.read_text()
+
+
+def test_every_config_file_loads():
+    for path in sorted(CONFIG_DIR.glob("*.toml")):
+        if path.stem in experiments.EXPERIMENTS:
+            load_config(experiments.load(path.stem).Config, path)
+
+
+def test_bad_config_values_name_the_key(tmp_path, capsys):
+    out = str(tmp_path / "r")
+    cases = {
+        'num_actions = "many"\n': "num_actions",
+        "num_actions = 0\n": "num_actions",
+        'conditions = ["moon"]\n': "conditions",
+        "theta_min = 4.0\n": "theta_min",
+        "n_neighbors = [\n": "not valid TOML",
+    }
+    for text, needle in cases.items():
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        assert main(["run", "fig10_completion", "--config", str(bad), "--out", out]) == 2
+        _one_line_error(capsys, needle)
+
+
+def test_unwritable_output_and_bad_executor(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["run", "fig04_demonstrations", "--smoke", "--out", str(blocker / "x")]) == 2
+    _one_line_error(capsys, "cannot create run directory")
+    if os.geteuid() != 0:  # root may write anywhere
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        assert main(["run", "fig04_demonstrations", "--smoke", "--out", str(ro / "x")]) == 2
+        _one_line_error(capsys)
+    args = ["run", "fig04_demonstrations", "--smoke", "--out", str(tmp_path / "r")]
+    assert main([*args, "--executor", "serial", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    _one_line_error(capsys, "--scheduler needs --executor dask")
+    with pytest.raises(SystemExit) as exc:
+        main([*args, "--workers", "0"])
+    assert exc.value.code == 2
+
+
+def test_run_with_processes_writes_effective_config_and_manifest(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["run", "fig10_completion", "--smoke", "--seed", "4", "--out", str(out)]
+    assert main([*argv, "--executor", "processes", "--workers", "2", "--no-cache"]) == 0
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["seed"] == 4 and cfg["experiment"] == "fig10_completion"
+    assert cfg["num_actions"] == 2  # the smoke value
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["executor"] == "processes" and man["workers"] == 2
+    assert man["cells"]["computed"] == len(list((out / "cells" / "fig10").glob("*.npz")))
+
+
+def test_infer_bad_data_files(tmp_path, capsys):
+    assert main(["infer", str(tmp_path / "missing.csv"), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
+    assert "missing.csv" in err
+    try:
+        import goalbayes.experiments.goal_posterior  # noqa: F401
+    except ImportError:
+        return
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,theta\n0.0,abc\n")
+    assert main(["infer", str(bad), "--out", str(tmp_path / "r2")]) == 2
+    _one_line_error(capsys)
+
+
+def test_compare_needs_saved_inference_data(tmp_path, capsys):
+    az = pytest.importorskip("arviz")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["compare", str(empty), str(tmp_path / "nope")]) == 2
+    _one_line_error(capsys)
+    rng = np.random.default_rng(0)
+    dirs = []
+    for i, shift in enumerate((0.0, 1.5)):
+        d = tmp_path / f"run{i}"
+        d.mkdir()
+        idata = az.from_dict(
+            posterior={"G": rng.normal(size=(2, 100))},
+            log_likelihood={"obs": rng.normal(-1.0 - shift, 0.1, size=(2, 100, 12))},
+        )
+        idata.to_netcdf(str(d / "posterior.nc"))
+        dirs.append(str(d))
+    assert main(["compare", dirs[0]]) == 2
+    _one_line_error(capsys, "at least two")
+    csv = tmp_path / "cmp.csv"
+    assert main(["compare", *dirs, "--out", str(csv)]) == 0
+    out = capsys.readouterr().out
+    assert "run0" in out and "run1" in out and "elpd" in out
+    assert csv.read_text().splitlines()[1].startswith("run0")  # the better model first
+
+
+def test_reproduce_smoke_writes_the_report(tmp_path, capsys):
+    """`goalbayes reproduce --smoke` (part of `make test`): every figure, then report.md."""
+    start = time.perf_counter()
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--smoke", "--out", str(out), "--no-cache"]) == 0
+    elapsed = time.perf_counter() - start
+    report = (out / "report.md").read_text()
+    figures = [n for n in experiments.EXPERIMENTS if n.startswith("fig")]
+    for name in figures:
+        assert f"## {name}" in report
+        assert (out / name / "summary.json").exists()
+    assert "t(376) = 39.76" in report and "![fig10_completion" in report
+    for line in report.splitlines():
+        if line.startswith("!["):
+            assert (out / line.split("](")[1].rstrip(")")).exists(), line
+    assert elapsed < 120, f"reproduce --smoke took {elapsed:.0f} s"

@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import goalbayes.experiments as experiments
 import pytest
 
+import goalbayes.experiments as experiments
 from goalbayes.runs import execute
 
 EXPERIMENT_DIR = Path(experiments.__file__).parent

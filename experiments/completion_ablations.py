@@ -1,0 +1,116 @@
+"""Ablations of the completion experiment (Fig. 10): one setting changed at a time.
+
+Rows vary K (``n_neighbors``), the noise sigma, the embedding lags and the pseudocount
+around the base config; each row reruns Fig. 10 in every condition with
+``num_actions`` actions per goal and reports the t statistic of the mimic direction
+(G < theta_min vs G >= theta_min) and the model direction's per-transition gap
+``mean_below - mean_above`` (positive = correct sign).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+from goalbayes.experiments import fig10_completion
+from goalbayes.experiments._completion import CompletionConfig, table_csv, table_markdown
+from goalbayes.runs import ConfigError, RunDir, script_main
+
+NAME = "completion_ablations"
+DESCRIPTION = "Ablation table of Fig. 10: K, noise, lags, pseudocount, direction"
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(CompletionConfig):
+    """Base settings plus the values tried for each ablated setting."""
+
+    num_actions: int = 6
+    n_neighbors_values: tuple[int, ...] = (5, 10, 20)
+    noise_std_values: tuple[float, ...] = (0.3, 1.0, 3.0)
+    embedding_lags_values: tuple[int, ...] = (5, 10, 20)
+    pseudocount_values: tuple[float, ...] = (0.01, 0.5, 2.0)
+
+    def validate(self) -> None:
+        super().validate()
+        for name in (
+            "n_neighbors_values",
+            "noise_std_values",
+            "embedding_lags_values",
+            "pseudocount_values",
+        ):
+            if any(v <= 0 for v in getattr(self, name)):
+                raise ConfigError(f"{name} must be positive")
+
+    def smoke(self) -> Config:
+        quick = fig10_completion.Config().smoke()
+        names = {f.name for f in dataclasses.fields(CompletionConfig)} - {"seed", "conditions"}
+        return dataclasses.replace(
+            self,
+            **{n: getattr(quick, n) for n in names},
+            n_neighbors_values=(5,),
+            noise_std_values=(),
+            embedding_lags_values=(5,),
+            pseudocount_values=(2.0,),
+            conditions=("same",),
+        )
+
+
+def _base(config: Config) -> CompletionConfig:
+    names = {f.name for f in dataclasses.fields(CompletionConfig)}
+    return fig10_completion.Config(**{n: getattr(config, n) for n in names})
+
+
+def main(config: Config, run: RunDir) -> dict:
+    """Run every ablation row; returns ``{"rows": [...]}``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    base = _base(config)
+    settings = [("base", None, None)]
+    for field, values in (
+        ("n_neighbors", config.n_neighbors_values),
+        ("noise_std", config.noise_std_values),
+        ("embedding_lags", config.embedding_lags_values),
+        ("pseudocount", config.pseudocount_values),
+    ):
+        settings += [(field, field, v) for v in values if v != getattr(base, field)]
+    rows, summary_rows = [], []
+    for label, field, value in settings:
+        cfg = base if field is None else dataclasses.replace(base, **{field: value})
+        sub = run.subdir("rows/" + (label if field is None else f"{field}={value}"))
+        res = fig10_completion.main(cfg, sub)
+        entry = {"setting": label, "value": value}
+        for cond in config.conditions:
+            entry[f"t_{cond}"] = res["conditions"][cond]["t"]
+            md = res["model_direction"][cond]
+            entry[f"model_gap_{cond}"] = md["mean_below"] - md["mean_above"]
+        entry["n_components"] = res["mixture"]["n_components"]
+        summary_rows.append(entry)
+        rows.append([entry[k] for k in entry])
+    header = list(summary_rows[0])
+    run.write_text("ablations.csv", table_csv(header, rows))
+    run.write_text("ablations.md", table_markdown(header, rows))
+    fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
+    labels = [
+        f"{r['setting']}={r['value']}" if r["value"] is not None else "base" for r in summary_rows
+    ]
+    width = 0.8 / len(config.conditions)
+    for i, cond in enumerate(config.conditions):
+        ax.bar(
+            [j + i * width for j in range(len(rows))],
+            [r[f"t_{cond}"] or 0.0 for r in summary_rows],
+            width,
+            label=cond,
+        )
+    ax.axhline(10, ls="--", c="k", lw=0.8)
+    ax.set_xticks([j + width for j in range(len(rows))], labels, rotation=45, ha="right")
+    ax.set(ylabel="t (mimic, G < theta_min vs >=)", title="completion ablations")
+    ax.legend(fontsize=8)
+    run.save_figure("ablations.png", fig)
+    return {"rows": summary_rows, "num_actions": config.num_actions}
+
+
+if __name__ == "__main__":
+    sys.exit(script_main(NAME, Config, main))

@@ -1,0 +1,130 @@
+"""Paper Fig. 11: completion when the imitator's hypothetical bound differs from the truth.
+
+The demonstrator (theta_min = pi/8) runs G = 0 or G = 0.2; the imitator simulates its
+candidates with a hypothetical bound theta_min in {0.09, 0.19, 0.29, pi/8, 0.49} (its
+"mental simulator"). For every pair the mimic-direction log-likelihood curve over G is
+summarised by a t-test split at the imitator's own bound and at the true bound.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+
+from goalbayes.experiments._completion import (
+    CompletionConfig,
+    Timer,
+    add_cell_times,
+    candidate_cells,
+    counts_cell,
+    demo_likelihood,
+    plot_curves,
+    split_test,
+)
+from goalbayes.experiments.fig10_completion import (
+    candidate_seed,
+    curves_from_counts,
+    stack_counts,
+)
+from goalbayes.runs import ConfigError, RunDir, script_main
+
+NAME = "fig11_hypothetical_bounds"
+DESCRIPTION = "Fig. 11: log-likelihood over G under hypothetical bounds"
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(CompletionConfig):
+    """Fig. 11 settings; ``demo_goals`` x ``hypothetical_bounds`` runs."""
+
+    demo_goals: tuple[float, ...] = (0.0, 0.2)
+    hypothetical_bounds: tuple[float, ...] = (0.09, 0.19, 0.29, math.pi / 8, 0.49)
+    conditions: tuple[str, ...] = ("same",)
+
+    def validate(self) -> None:
+        super().validate()
+        if not self.demo_goals or not self.hypothetical_bounds:
+            raise ConfigError("demo_goals and hypothetical_bounds must not be empty")
+        if any(not 0 <= b < math.pi for b in self.hypothetical_bounds):
+            raise ConfigError("hypothetical_bounds must lie in [0, pi)")
+
+    def smoke(self) -> Config:
+        return dataclasses.replace(
+            self,
+            duration=20.0,
+            transient=5.0,
+            goal_step=0.15,
+            num_actions=2,
+            max_components=3,
+            embedding_lags=10,
+            hypothetical_bounds=(0.19, math.pi / 8),
+        )
+
+
+def main(config: Config, run: RunDir) -> dict:
+    """Run Fig. 11; returns ``{"demonstrations": {...}}`` (see experiments/README.md)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    timer = Timer()
+    goals = config.goals
+    fig, axes = plt.subplots(
+        1,
+        len(config.demo_goals),
+        figsize=(6 * len(config.demo_goals), 4.2),
+        constrained_layout=True,
+        squeeze=False,
+    )
+    likelihoods = {
+        f"G={g:g}": demo_likelihood(config, timer, run.cache, goal=g)["likelihood"]
+        for g in config.demo_goals
+    }
+    cells = []
+    for g in config.demo_goals:
+        for bound in config.hypothetical_bounds:
+            cells += candidate_cells(
+                config,
+                run,
+                "same",
+                candidate_seed(config, "same", bound),
+                theta_min=bound,
+                prefix=f"G{g:g}-tm{bound:.4f}-",
+                likelihood_key=f"G={g:g}",
+            )
+    with timer("grid_wall"):
+        results = run.grid(counts_cell, likelihoods, cells, name="fig11")
+    add_cell_times(timer, results, run.cache)
+    out: dict = {}
+    for ax, g in zip(axes[0], config.demo_goals, strict=True):
+        likelihood = likelihoods[f"G={g:g}"]
+        curves, per_bound = {}, {}
+        for bound in config.hypothetical_bounds:
+            prefix = f"G{g:g}-tm{bound:.4f}-"
+            keys = [k for k, _ in cells if k.startswith(prefix)]
+            ll = curves_from_counts(likelihood, stack_counts(results, keys))["mimic"]
+            curves[f"theta_min = {bound:.2f}"] = ll
+            per_bound[f"{bound:.4f}"] = {
+                "split_at_hypothetical_bound": split_test(ll, goals, bound),
+                "split_at_true_bound": split_test(ll, goals, config.theta_min),
+            }
+        out[f"G={g:g}"] = per_bound
+        plot_curves(ax, goals, curves, config.theta_min)
+        ax.set_title(f"demonstration G = {g:g} (true bound pi/8 dashed)")
+        run.write_npz(
+            f"fig11_loglik_G{g:g}.npz",
+            goals=goals,
+            **{k.replace(" ", ""): v for k, v in curves.items()},
+        )
+    run.save_figure("fig11_hypothetical_bounds.png", fig)
+    return {
+        "demonstrations": out,
+        "goals": goals.tolist(),
+        "timing_s": timer.rounded(),
+        "figure": "fig11_hypothetical_bounds.png",
+    }
+
+
+if __name__ == "__main__":
+    sys.exit(script_main(NAME, Config, main))

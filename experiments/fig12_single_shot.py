@@ -1,0 +1,119 @@
+"""Paper Fig. 12: single-shot completion from one-swing movements.
+
+The demonstration is a batch of ``num_demo_swings`` one-swing movements, each from an
+independent start: trial ``j`` is simulated for ``duration`` s, its first ``transient`` s
+dropped, and its first complete swing kept (bottom -> highest point -> bottom; see
+:func:`goalbayes.features.one_swing`). The mixture is fitted on the pooled swings with an
+embedding *dimension* of 20 (``embedding_lags = 10`` lags of the 2-D position, the paper's
+"embedding dimension of 20"). The imitator likewise produces one-swing movements:
+``num_actions`` independent one-swing candidates per goal, each symbolised within itself
+(``pooled_candidates = true`` pools one goal's swings into one reference set instead).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import numpy as np
+
+from goalbayes.experiments._completion import (
+    CONDITIONS,
+    CompletionConfig,
+    Timer,
+    add_cell_times,
+    candidate_cells,
+    demo_likelihood,
+    plot_curves,
+    single_shot_cell,
+    split_test,
+)
+from goalbayes.runs import ConfigError, RunDir, child_seed, script_main
+
+NAME = "fig12_single_shot"
+DESCRIPTION = "Fig. 12: single-shot completion from 30 one-swing demonstrations"
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(CompletionConfig):
+    """Fig. 12 settings."""
+
+    duration: float = 20.0
+    num_demo_swings: int = 30
+    embedding_lags: int = 10
+    pooled_candidates: bool = False
+
+    def validate(self) -> None:
+        super().validate()
+        if self.num_demo_swings < 1:
+            raise ConfigError(f"num_demo_swings must be >= 1, got {self.num_demo_swings}")
+
+    def smoke(self) -> Config:
+        return dataclasses.replace(
+            self,
+            duration=15.0,
+            transient=5.0,
+            goal_step=0.15,
+            num_actions=2,
+            num_demo_swings=6,
+            max_components=3,
+        )
+
+
+def main(config: Config, run: RunDir) -> dict:
+    """Run Fig. 12; returns ``{"conditions": {...}}`` (see experiments/README.md)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    timer = Timer()
+    goals = config.goals
+    fitted = demo_likelihood(
+        config, timer, run.cache, num_trials=config.num_demo_swings, single_swing=True
+    )
+    likelihood = fitted["likelihood"]
+    cells = []
+    for cond in config.conditions:
+        cells += candidate_cells(
+            config,
+            run,
+            cond,
+            child_seed(config.seed, "single-shot", cond),
+            single_swing=True,
+            pooled=config.pooled_candidates,
+        )
+    # the single-shot candidates are always independent across goals
+    cells = [(k, dataclasses.replace(c, common_random_numbers=False)) for k, c in cells]
+    with timer("grid_wall"):
+        results = run.grid(single_shot_cell, likelihood, cells, name="fig12")
+    add_cell_times(timer, results, run.cache)
+    curves, summary = {}, {}
+    for cond in config.conditions:
+        keys = [k for k, _ in cells if k.startswith(f"{cond}-")]
+        ll = np.stack([results[k]["ll"] for k in keys])
+        curves[cond] = ll
+        summary[cond] = split_test(ll, goals, config.theta_min)
+        lengths = np.concatenate([results[k]["swing_samples"] for k in keys])
+        summary[cond]["mean_swing_samples"] = float(np.mean(lengths))
+    labels = {k: f"{k} (m, l) = {CONDITIONS[k]}" for k in curves}
+    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    plot_curves(ax, goals, {labels[k]: v for k, v in curves.items()}, config.theta_min)
+    ax.set_title(
+        f"single shot: {config.num_demo_swings} demonstration swings, "
+        f"{config.num_actions} one-swing candidates per G"
+    )
+    run.save_figure("fig12_single_shot.png", fig)
+    run.write_npz("fig12_loglik.npz", goals=goals, **curves)
+    return {
+        "conditions": summary,
+        "goals": goals.tolist(),
+        "demo_swing_samples": fitted["demo_samples"],
+        "timing_s": timer.rounded(),
+        "mixture_dimensions": likelihood.mixture.dimensions_.tolist(),
+        "figure": "fig12_single_shot.png",
+    }
+
+
+if __name__ == "__main__":
+    sys.exit(script_main(NAME, Config, main))

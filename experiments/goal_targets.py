@@ -1,0 +1,160 @@
+"""The target check: P(G < theta_min | demo) over many demonstration seeds, three engines.
+
+Goal-failed demonstrations (G = 0, theta_min = pi/8) should get P(G < theta_min) >= 0.95,
+goal-achieved ones (G = theta_min) <= 0.2. For each seed the demonstration, its
+likelihood table and the grid, importance and SVI posteriors are computed; the summary
+reports every value, the fraction of seeds meeting each target and the largest
+disagreement of the sampling engines with the grid (the simulation grid, step 0.05, and
+``grid_fine``: the same table refined tenfold by linear interpolation, i.e. a quadrature of
+the continuous model the sampling engines target).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+
+import numpy as np
+
+from goalbayes.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+
+NAME = "goal_targets"
+DESCRIPTION = "P(G < theta_min) for goal-failed vs goal-achieved demonstrations over seeds"
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(ExperimentConfig):
+    """Target-check settings (defaults as in experiments/goal_posterior.py)."""
+
+    theta_min: float = math.pi / 8
+    noise_std: float = 1.0
+    duration: float = 60.0
+    transient: float = 10.0
+    goal_step: float = 0.05
+    goal_max: float = 0.9
+    num_trials: int = 8
+    candidate_duration: float = 60.0
+    embedding_lags: int = 10
+    tempering: float | str = "auto"
+    num_seeds: int = 10
+    engines: tuple[str, ...] = ("grid", "importance", "svi")
+    num_samples: int = 2000
+    seed: int = 100
+
+    def validate(self) -> None:
+        super().validate()
+        if not 0 < self.theta_min < math.pi:
+            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
+        if self.num_seeds < 1:
+            raise ConfigError("num_seeds must be >= 1")
+        bad = sorted(set(self.engines) - {"grid", "importance", "svi"})
+        if bad or "grid" not in self.engines:
+            raise ConfigError(f"engines must include grid and be among grid/importance/svi: {bad}")
+
+    def smoke(self) -> Config:
+        return dataclasses.replace(
+            self,
+            duration=25.0,
+            transient=5.0,
+            goal_step=0.3,
+            num_trials=2,
+            candidate_duration=20.0,
+            num_seeds=1,
+            engines=("grid", "importance"),
+            num_samples=300,
+        )
+
+    @property
+    def goals(self) -> np.ndarray:
+        n = int(math.floor(self.goal_max / self.goal_step + 1e-9)) + 1
+        return np.round(np.arange(n) * self.goal_step, 10)
+
+
+def main(config: Config, run: RunDir) -> dict:
+    """Measure P(G < theta_min) per seed and engine; plot; return the summary."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from goalbayes.models.goal import build_likelihood_table, infer_goal
+
+    tm = config.theta_min
+    body = Pendulum(theta_min=tm, noise_std=config.noise_std)
+    rows = []
+    for kind, goal in (("goal_failed", 0.0), ("goal_achieved", tm)):
+        for s in range(config.num_seeds):
+            demo = simulate(
+                body,
+                EnergyController(goal),
+                duration=config.duration,
+                num_trials=1,
+                seed=child_seed(config.seed + s, "demo"),
+                backend="numba",
+            ).drop(config.transient)
+            tab = build_likelihood_table(
+                demo,
+                axes={"G": config.goals},
+                num_trials=config.num_trials,
+                duration=config.candidate_duration,
+                transient=config.transient,
+                embedding_lags=config.embedding_lags,
+                tempering=config.tempering,
+                seed=child_seed(config.seed + s, "candidates"),
+            )
+            row = {"kind": kind, "seed": s, "tempering": tab.tempering}
+            fine = infer_goal(demo, table=tab.refine(10))
+            row["p_below_grid_fine"] = fine.prob_below(tm - 1e-9)
+            row["mean_grid_fine"] = fine.mean()
+            for eng in config.engines:
+                p = infer_goal(demo, table=tab, engine=eng, seed=s, num_samples=config.num_samples)
+                row[f"p_below_{eng}"] = p.prob_below(tm - 1e-9)
+                row[f"mean_{eng}"] = p.mean()
+            rows.append(row)
+    out: dict = {"rows": rows, "theta_min": tm}
+    for kind, op, thr in (
+        ("goal_failed", np.greater_equal, 0.95),
+        ("goal_achieved", np.less_equal, 0.2),
+    ):
+        vals = np.array([r["p_below_grid"] for r in rows if r["kind"] == kind])
+        fine = np.array([r["p_below_grid_fine"] for r in rows if r["kind"] == kind])
+        out[kind] = {
+            "p_below_grid": vals.tolist(),
+            "p_below_grid_fine": fine.tolist(),
+            "fraction_met_fine": float(np.mean(op(fine, thr))),
+            "min": float(vals.min()),
+            "max": float(vals.max()),
+            "mean": float(vals.mean()),
+            "target": f"{'>=' if thr > 0.5 else '<='} {thr}",
+            "fraction_met": float(np.mean(op(vals, thr))),
+        }
+    for eng in config.engines:
+        if eng == "grid":
+            continue
+        for ref in ("grid", "grid_fine"):
+            dp = [abs(r[f"p_below_{eng}"] - r[f"p_below_{ref}"]) for r in rows]
+            dm = [abs(r[f"mean_{eng}"] - r[f"mean_{ref}"]) for r in rows]
+            out[f"agreement_{eng}_vs_{ref}"] = {
+                "max_abs_dp": float(max(dp)),
+                "max_abs_dmean": float(max(dm)),
+            }
+    fig, ax = plt.subplots(figsize=(5, 3.2), constrained_layout=True)
+    for i, kind in enumerate(("goal_failed", "goal_achieved")):
+        vals = out[kind]["p_below_grid"]
+        ax.scatter(np.full(len(vals), i) + np.linspace(-0.15, 0.15, len(vals)), vals, s=14)
+    ax.axhline(0.95, ls="--", c="C0", lw=0.8)
+    ax.axhline(0.2, ls="--", c="C1", lw=0.8)
+    ax.set(
+        xticks=[0, 1],
+        xticklabels=["goal-failed", "goal-achieved"],
+        ylabel="P(G < theta_min | demo)",
+    )
+    run.save_figure("goal_targets.png", fig)
+    out["figure"] = "goal_targets.png"
+    return out
+
+
+if __name__ == "__main__":
+    sys.exit(script_main(NAME, Config, main))

@@ -1,0 +1,364 @@
+"""Executors: fan the independent cells of an experiment grid out over workers.
+
+An experiment grid is a list of ``(key, args)`` cells and a cell function
+``fn(shared, args) -> result``; ``shared`` is one read-only object every cell needs (e.g.
+the fitted :class:`~goalbayes.likelihood.DoFLikelihood`), sent to each worker once. Three
+executors run the same cells and give the same results (each cell is computed from its
+own arguments and seeds only; results are keyed, never ordered by completion):
+
+- :class:`SerialExecutor`: in this process, one cell after another.
+- :class:`ProcessExecutor`: a local :class:`concurrent.futures.ProcessPoolExecutor`; the
+  shared object is installed in every worker by the pool initializer.
+- :class:`DaskExecutor`: a :mod:`dask.distributed` cluster, either a ``LocalCluster`` on
+  loopback or a running scheduler at an address; the shared object is scattered
+  (broadcast) once per grid.
+
+Workers are limited to one thread each (OpenMP/MKL/OpenBLAS and torch), so ``N`` workers
+use ``N`` cores. :class:`Progress` draws a progress bar with an ETA on a terminal and is
+silent otherwise.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+import pickle
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from typing import Any, TextIO
+
+__all__ = [
+    "EXECUTORS",
+    "DaskExecutor",
+    "Executor",
+    "ProcessExecutor",
+    "Progress",
+    "SerialExecutor",
+    "limit_threads",
+    "make_executor",
+]
+
+#: Names accepted by :func:`make_executor` (and ``goalbayes run --executor``).
+EXECUTORS = ("serial", "processes", "dask")
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def limit_threads(n: int = 1) -> None:
+    """Limit this process to ``n`` compute threads (env vars, torch, numba if loaded)."""
+    for var in _THREAD_VARS:
+        os.environ[var] = str(n)
+    try:
+        import torch
+
+        torch.set_num_threads(n)
+    except (ImportError, RuntimeError):  # pragma: no cover - torch is a dependency
+        pass
+    numba = sys.modules.get("numba")
+    if numba is not None:
+        try:
+            numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+        except (ValueError, AttributeError):  # pragma: no cover
+            pass
+
+
+# --------------------------------------------------------------------------- progress
+def _clock(seconds: float) -> str:
+    seconds = int(round(max(seconds, 0.0)))
+    h, rem = divmod(seconds, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+class Progress:
+    """A one-line progress bar with elapsed time and ETA, drawn only on a terminal.
+
+    Args:
+        total: Number of cells.
+        desc: Label in front of the bar.
+        stream: Where to draw (default ``sys.stderr``).
+        enabled: Force on/off; default: on iff ``stream`` is a terminal.
+        initial: Cells already done (resumed) -- they do not count towards the ETA rate.
+    """
+
+    def __init__(
+        self,
+        total: int,
+        desc: str = "",
+        *,
+        stream: TextIO | None = None,
+        enabled: bool | None = None,
+        initial: int = 0,
+        width: int = 28,
+    ) -> None:
+        self.total = int(total)
+        self.desc = desc
+        self.stream = sys.stderr if stream is None else stream
+        if enabled is None:
+            isatty = getattr(self.stream, "isatty", None)
+            enabled = bool(isatty and isatty())
+        self.enabled = enabled and self.total > 0
+        self.done = self.initial = int(initial)
+        self.width = width
+        self.start = time.perf_counter()
+        self._last = 0.0
+        self._draw(force=True)
+
+    def line(self) -> str:
+        """The current bar text (also used by tests)."""
+        frac = self.done / self.total if self.total else 1.0
+        filled = int(round(frac * self.width))
+        elapsed = time.perf_counter() - self.start
+        new = self.done - self.initial
+        remaining = self.total - self.done
+        eta = _clock(elapsed / new * remaining) if new > 0 else "--:--"
+        bar = "#" * filled + "." * (self.width - filled)
+        head = f"{self.desc} " if self.desc else ""
+        return f"{head}[{bar}] {self.done}/{self.total} {_clock(elapsed)} ETA {eta}"
+
+    def _draw(self, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if force or now - self._last >= 0.2 or self.done == self.total:
+            self._last = now
+            self.stream.write("\r" + self.line() + "\x1b[K")
+            self.stream.flush()
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        self._draw()
+
+    def close(self) -> None:
+        if self.enabled:
+            self._draw(force=True)
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# --------------------------------------------------------------------------- executors
+Cell = tuple[str, Any]
+CellFn = Callable[[Any, Any], Any]
+
+
+class Executor:
+    """Base class: ``map_cells(fn, shared, cells)`` yields ``(key, result)`` as cells finish.
+
+    Executors are context managers; :meth:`close` releases workers/clusters.
+    """
+
+    name = "base"
+    workers = 1
+
+    def map_cells(self, fn: CellFn, shared: Any, cells: Sequence[Cell]) -> Iterator[Cell]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release resources (no-op by default)."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def describe(self) -> dict[str, Any]:
+        return {"executor": self.name, "workers": self.workers}
+
+
+class SerialExecutor(Executor):
+    """Every cell in this process, in order."""
+
+    name = "serial"
+
+    def map_cells(self, fn: CellFn, shared: Any, cells: Sequence[Cell]) -> Iterator[Cell]:
+        for key, args in cells:
+            yield key, fn(shared, args)
+
+
+_WORKER_SHARED: dict[str, Any] = {}
+
+
+def _process_init() -> None:
+    limit_threads(1)
+
+
+def _process_call(fn: CellFn, token: str, blob: bytes, key: str, args: Any) -> Cell:
+    # the shared object travels pickled with every task but is unpickled once per grid
+    if token not in _WORKER_SHARED:
+        _WORKER_SHARED.clear()
+        _WORKER_SHARED[token] = pickle.loads(blob)
+    return key, fn(_WORKER_SHARED[token], args)
+
+
+class ProcessExecutor(Executor):
+    """A local process pool, kept for the executor's lifetime (so across grids).
+
+    The shared object of a grid is pickled once in this process; workers unpickle it
+    once per grid (keyed by a token), not once per cell.
+
+    Args:
+        workers: Number of processes (default: the usable cores).
+        start_method: ``"forkserver"`` (default where available: a clean server process
+            imports the cell's module once and forks the workers from it), ``"spawn"`` or
+            ``"fork"`` (unsafe once OpenMP threads exist in this process, e.g. after numba
+            or torch ran; GNU OpenMP aborts the child).
+    """
+
+    name = "processes"
+
+    def __init__(self, workers: int | None = None, start_method: str | None = None) -> None:
+        self.workers = int(workers) if workers else _usable_cores()
+        if self.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {self.workers}")
+        methods = mp.get_all_start_methods()
+        self.start_method = start_method or ("forkserver" if "forkserver" in methods else "spawn")
+        self._pool: cf.ProcessPoolExecutor | None = None
+        self._grids = 0
+
+    def _get_pool(self, fn: CellFn) -> cf.ProcessPoolExecutor:
+        if self._pool is None:
+            ctx = mp.get_context(self.start_method)
+            if self.start_method == "forkserver":
+                ctx.set_forkserver_preload(["goalbayes.executors", fn.__module__])
+            self._pool = cf.ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=ctx, initializer=_process_init
+            )
+        return self._pool
+
+    def map_cells(self, fn: CellFn, shared: Any, cells: Sequence[Cell]) -> Iterator[Cell]:
+        if not cells:
+            return
+        pool = self._get_pool(fn)
+        self._grids += 1
+        token = f"{os.getpid()}-{id(self)}-{self._grids}"
+        blob = pickle.dumps(shared, protocol=pickle.HIGHEST_PROTOCOL)
+        futures = [pool.submit(_process_call, fn, token, blob, key, args) for key, args in cells]
+        try:
+            for fut in cf.as_completed(futures):
+                yield fut.result()
+        finally:
+            for fut in futures:
+                fut.cancel()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def describe(self) -> dict[str, Any]:
+        return {**super().describe(), "start_method": self.start_method}
+
+
+def _dask_call(fn: CellFn, shared: Any, args: Any) -> Any:
+    limit_threads(1)
+    return fn(shared, args)
+
+
+class DaskExecutor(Executor):
+    """A :mod:`dask.distributed` cluster.
+
+    Args:
+        workers: Worker processes of the local cluster (ignored with ``scheduler``).
+        scheduler: Address of a running scheduler (``tcp://host:8786``); default: start a
+            ``LocalCluster`` bound to 127.0.0.1 with one thread per worker and no dashboard.
+    """
+
+    name = "dask"
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:
+            raise ValueError(
+                "the dask executor needs dask.distributed (pip install 'goalbayes[dask]')"
+            ) from exc
+        self.scheduler = scheduler
+        self._cluster = None
+        if scheduler:
+            try:
+                self._client = Client(scheduler, timeout=10)
+            except (OSError, TimeoutError) as exc:
+                raise ValueError(f"cannot connect to dask scheduler {scheduler}: {exc}") from exc
+            self.workers = len(self._client.scheduler_info().get("workers", {})) or 1
+        else:
+            self.workers = int(workers) if workers else _usable_cores()
+            if self.workers < 1:
+                raise ValueError(f"--workers must be >= 1, got {self.workers}")
+            self._cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+            )
+            self._client = Client(self._cluster)
+
+    @property
+    def client(self) -> Any:
+        return self._client
+
+    def map_cells(self, fn: CellFn, shared: Any, cells: Sequence[Cell]) -> Iterator[Cell]:
+        from distributed import as_completed
+
+        if not cells:
+            return
+        shared_future = self._client.scatter(shared, broadcast=True, hash=False)
+        futures = {}
+        for key, args in cells:
+            fut = self._client.submit(_dask_call, fn, shared_future, args, pure=False)
+            futures[fut] = key
+        try:
+            for fut in as_completed(list(futures)):
+                yield futures[fut], fut.result()
+        finally:
+            self._client.cancel(list(futures))
+            del shared_future
+
+    def close(self) -> None:
+        import logging
+
+        # workers busy in C code at shutdown make the nanny log a harmless kill warning
+        logger = logging.getLogger("distributed.nanny")
+        level = logger.level
+        logger.setLevel(logging.ERROR)
+        try:
+            self._client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+        finally:
+            logger.setLevel(level)
+
+    def describe(self) -> dict[str, Any]:
+        return {**super().describe(), "scheduler": self.scheduler or "LocalCluster(127.0.0.1)"}
+
+
+def _usable_cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def make_executor(
+    name: str = "serial", workers: int | None = None, scheduler: str | None = None
+) -> Executor:
+    """Build an executor by name (``serial``, ``processes`` or ``dask``).
+
+    Raises:
+        ValueError: Unknown name, bad worker count, or an unreachable scheduler.
+    """
+    if name == "serial":
+        return SerialExecutor()
+    if name == "processes":
+        return ProcessExecutor(workers)
+    if name == "dask":
+        return DaskExecutor(workers, scheduler)
+    raise ValueError(f"unknown executor {name!r}; choose one of {', '.join(EXECUTORS)}")
+
+
+def run_all(executor: Executor, fn: CellFn, shared: Any, cells: Iterable[Cell]) -> dict[str, Any]:
+    """Convenience: every cell's result, keyed (no progress, no storage)."""
+    return dict(executor.map_cells(fn, shared, list(cells)))

@@ -1,0 +1,92 @@
+"""arviz objects, exact LOO, compare, SBC test."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pyro
+import pyro.distributions as dist
+import pytest
+import torch
+from scipy.special import logsumexp
+
+from goalbayes.diagnostics import compare, exact_loo, sbc_uniformity, to_inference_data
+from goalbayes.inference import enumerate_posterior
+
+VALUES = torch.tensor([-1.0, 0.0, 0.5, 1.5], dtype=torch.float64)
+Y = torch.tensor([0.3, 0.8, -0.2, 1.1, 0.4, 2.5], dtype=torch.float64)
+
+
+def model(y, probs, scale=1.0):
+    i = pyro.sample("G", dist.Categorical(probs), infer={"values": VALUES})
+    with pyro.plate("observations", len(y)):
+        pyro.sample("y", dist.Normal(VALUES[i], scale), obs=y)
+
+
+def posterior(probs=None, scale=1.0):
+    probs = torch.full((4,), 0.25, dtype=torch.float64) if probs is None else probs
+    post = enumerate_posterior(model, Y, probs, scale)
+    post.constant_data["observation_counts"] = Y.numpy()
+    return post
+
+
+def _az():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import arviz as az
+    return az
+
+
+def test_inference_data_groups_summary_and_netcdf(tmp_path):
+    az = _az()
+    idata = to_inference_data(posterior(), num_draws=200, num_chains=2)
+    for group in ("posterior", "prior", "log_likelihood", "observed_data", "constant_data"):
+        assert hasattr(idata, group), group
+    assert idata.log_likelihood["dof"].shape == (2, 200, len(Y))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        table = az.summary(idata)
+    assert "G" in table.index
+    path = tmp_path / "post.nc"
+    idata.to_netcdf(str(path))
+    back = az.from_netcdf(str(path))
+    np.testing.assert_array_equal(back.posterior["G"].values, idata.posterior["G"].values)
+    np.testing.assert_allclose(back.constant_data["grid_posterior"].values, posterior().weights)
+
+
+def test_exact_loo_equals_refitting():
+    post = posterior()
+    loo = exact_loo(post)
+    expect = []
+    for i in range(len(Y)):
+        keep = torch.tensor([j for j in range(len(Y)) if j != i])
+        sub = enumerate_posterior(model, Y[keep], torch.full((4,), 0.25, dtype=torch.float64))
+        pred = dist.Normal(VALUES, 1.0).log_prob(Y[i]).numpy()
+        expect.append(logsumexp(np.log(sub.weights) + pred))
+    np.testing.assert_allclose(np.asarray(loo["loo_i"]), expect, rtol=1e-8)
+    assert loo["elpd_loo"] == pytest.approx(sum(expect))
+
+
+def test_compare_ranks_better_model_first():
+    good = posterior()
+    bad = posterior(scale=0.3)
+    table = compare({"good": good, "bad": bad})
+    assert list(table.index) == ["good", "bad"]
+    psis = compare({"good": good, "bad": bad}, exact=False)
+    assert set(psis.index) == {"good", "bad"}
+
+
+def test_exact_loo_needs_grid():
+    post = posterior()
+    post.engine = "svi"
+    with pytest.raises(ValueError, match="grid"):
+        exact_loo(post)
+
+
+def test_sbc_uniformity():
+    rng = np.random.default_rng(0)
+    ok = sbc_uniformity(rng.integers(0, 10, size=500), 10)
+    assert ok["p_value"] > 0.01 and sum(ok["counts"]) == 500
+    bad = sbc_uniformity(np.zeros(100, dtype=int), 10)
+    assert bad["p_value"] < 1e-6
