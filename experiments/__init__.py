@@ -24,6 +24,7 @@ EXPERIMENTS: dict[str, str] = {
     "fig12_single_shot": "Fig. 12: single-shot completion from 30 one-swing demonstrations",
     "completion_ablations": "Ablation table of Fig. 10: K, noise, lags, pseudocount, direction",
     "fig13_irl": "Fig. 13: MaxEnt IRL reward map of the goal-failed demonstration (64 x 64)",
+    "irl_vs_dof": "Bayesian IRL vs the DoF goal model: P(G < theta_min) and posterior means",
     "goal_posterior": "Main job: posterior over the goal G of a demonstration (grid/SVI/IS)",
     "goal_targets": "P(G < theta_min) over demonstration seeds, goal-failed vs goal-achieved",
     "sbc_goal": "Simulation-based calibration of the goal posterior (rank histograms)",

@@ -44,8 +44,13 @@ class CompletionConfig(ExperimentConfig):
     goal_max: float = 0.9
     num_actions: int = 20
     conditions: tuple[str, ...] = ("same", "mass4", "length2")
-    embedding_lags: int = 20
-    n_neighbors: int = 10
+    # Defaults chosen by evidence, not the paper's (lags 20, K 10): over demonstration
+    # seeds 1-3 of Fig. 10 (20 actions per goal), lags 20 / K 10 gave the wrong sign for
+    # the (4, 1) and (1, 2) imitators on 3 of 4 condition-seeds measured, lags 5 / K 20
+    # the right sign on 8 of 9 with the same-pendulum t unchanged (37-67). See the
+    # completion_ablations experiment.
+    embedding_lags: int = 5
+    n_neighbors: int = 20
     max_components: int = 8
     pseudocount: float = 0.5
     common_random_numbers: bool = False

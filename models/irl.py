@@ -66,7 +66,7 @@ __all__ = [
     "DEFAULT_ACTION_PRIOR",
     "DEFAULT_GRID",
     "DEFAULT_RATIONALITY",
-    "GoalPosterior",
+    "IRLGoalPosterior",
     "IRLEvidence",
     "bayesian_irl_model",
     "enumerated_goal_posterior",
@@ -398,7 +398,7 @@ def enumerated_goal_posterior(evidence: IRLEvidence, prior: Any = None) -> np.nd
 
 # --------------------------------------------------------------------------- posterior
 @dataclass(frozen=True, eq=False)
-class GoalPosterior:
+class IRLGoalPosterior:
     """Normalised posterior over the goal grid.
 
     Attributes:
@@ -458,7 +458,7 @@ def irl_goal_posterior(
     prior: Any = None,
     evidence: IRLEvidence | None = None,
     **kwargs: Any,
-) -> GoalPosterior:
+) -> IRLGoalPosterior:
     """Bayesian-IRL posterior over the goal grid, by exact summation.
 
     ``p(G | D) propto p(G) * mean_{beta, lambda} prod_k pi_{G, beta, lambda}(a_k | s_k)``
@@ -474,7 +474,7 @@ def irl_goal_posterior(
             ``tiles``, ``every``, ``actions``, ``samples_per_tile``, ``seed``, ``mdp``).
 
     Returns:
-        A :class:`GoalPosterior`; ``.probs`` is the normalised posterior over the grid.
+        A :class:`IRLGoalPosterior`; ``.probs`` is the normalised posterior over the grid.
     """
     if evidence is None:
         if trajectory is None:
@@ -490,7 +490,7 @@ def irl_goal_posterior(
     with np.errstate(divide="ignore"):
         log_post = log_marginal + np.log(p)
     post = np.exp(log_post - log_post.max())
-    return GoalPosterior(
+    return IRLGoalPosterior(
         grid=evidence.grid,
         probs=post / post.sum(),
         log_marginal=log_marginal,

@@ -1,0 +1,149 @@
+"""Bayesian IRL beside the DoF-dynamics goal model on the same demonstrations.
+
+For goal-failed (G = 0) and goal-achieved (G = theta_min) demonstrations on the pendulum
+with theta_min = pi/8, both models give a grid posterior over G (0, 0.05, ..., 0.9):
+
+* the DoF model (:func:`goalbayes.models.goal.infer_goal`, grid engine, its default
+  tempering), which scores the demonstration's swings under each goal's simulated
+  symbol dynamics;
+* Bayesian IRL (:func:`goalbayes.models.irl.irl_goal_posterior`): a goal-peaked reward
+  and a Boltzmann-rational policy likelihood of the observed (tile, torque) pairs.
+
+The table gives P(G < theta_min | demo) and the posterior mean of each; the figure shows
+both posteriors per demonstration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+
+import numpy as np
+
+from goalbayes.experiments._completion import table_csv, table_markdown
+from goalbayes.models.goal import infer_goal
+from goalbayes.models.irl import irl_goal_posterior
+from goalbayes.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+
+NAME = "irl_vs_dof"
+DESCRIPTION = "Bayesian IRL vs the DoF goal model: P(G < theta_min) and posterior means"
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(ExperimentConfig):
+    """Settings of the side-by-side comparison."""
+
+    theta_min: float = math.pi / 8
+    noise_std: float = 1.0
+    duration: float = 60.0
+    transient: float = 10.0
+    demo_seeds: tuple[int, ...] = (1, 2, 3)
+    goal_step: float = 0.05
+    goal_max: float = 0.9
+    dof_num_trials: int = 8
+    irl_tiles: int = 64
+    seed: int = 0
+
+    def validate(self) -> None:
+        super().validate()
+        if not 0 < self.theta_min < math.pi:
+            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
+        if not self.demo_seeds:
+            raise ConfigError("demo_seeds must not be empty")
+        if self.duration <= self.transient or self.transient < 0:
+            raise ConfigError("need 0 <= transient < duration")
+        if self.goal_step <= 0 or self.goal_max <= 0:
+            raise ConfigError("goal_step and goal_max must be > 0")
+        if self.dof_num_trials < 1 or self.irl_tiles < 4:
+            raise ConfigError("dof_num_trials must be >= 1 and irl_tiles >= 4")
+
+    def smoke(self) -> Config:
+        return dataclasses.replace(
+            self,
+            duration=30.0,
+            transient=5.0,
+            demo_seeds=(1,),
+            goal_step=0.3,
+            dof_num_trials=2,
+            irl_tiles=16,
+        )
+
+    @property
+    def grid(self) -> np.ndarray:
+        n = int(math.floor(self.goal_max / self.goal_step + 1e-9)) + 1
+        return np.round(np.arange(n) * self.goal_step, 10)
+
+
+def main(config: Config, run: RunDir) -> dict:
+    """Run both models on every demonstration; returns ``{"rows": [...], ...}``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    body = Pendulum(theta_min=config.theta_min, noise_std=config.noise_std)
+    grid = config.grid
+    tm = config.theta_min
+    demos = {"goal_failed": 0.0, "goal_achieved": tm}
+    rows, records = [], []
+    fig, axes = plt.subplots(
+        len(demos),
+        len(config.demo_seeds),
+        squeeze=False,
+        figsize=(4 * len(config.demo_seeds), 3.2 * len(demos)),
+        constrained_layout=True,
+    )
+    for r, (kind, goal) in enumerate(demos.items()):
+        for c, s in enumerate(config.demo_seeds):
+            demo = simulate(
+                body,
+                EnergyController(goal),
+                duration=config.duration,
+                seed=child_seed(config.seed, kind, s),
+                backend="numba",
+            )
+            demo = demo.drop(config.transient)
+            dof = infer_goal(demo, grid=grid, seed=s, num_trials=config.dof_num_trials)
+            irl = irl_goal_posterior(demo, grid, tiles=(config.irl_tiles, config.irl_tiles), seed=s)
+            rec = {
+                "demonstration": kind,
+                "demo_seed": s,
+                "dof_p_below": dof.prob_below(tm),
+                "dof_mean": dof.mean(),
+                "irl_p_below": irl.prob_below(tm),
+                "irl_mean": irl.mean,
+            }
+            records.append(rec)
+            rows.append(list(rec.values()))
+            ax = axes[r, c]
+            g_values, dof_probs = dof.marginal("G")
+            ax.plot(g_values, dof_probs, "o-", ms=3, label="DoF model")
+            ax.plot(grid, irl.probs, "s-", ms=3, label="Bayesian IRL")
+            ax.axvline(tm, ls="--", c="k", lw=0.8)
+            ax.set(
+                title=f"{kind.replace('_', '-')} demo, seed {s}",
+                xlabel="goal G (rad)",
+                ylabel="posterior",
+            )
+            ax.legend(fontsize=7)
+    header = list(records[0])
+    run.write_text("irl_vs_dof.csv", table_csv(header, rows))
+    run.write_text("irl_vs_dof.md", table_markdown(header, rows))
+    run.save_figure("irl_vs_dof.png", fig)
+
+    def mean_of(kind: str, key: str) -> float:
+        return float(np.mean([x[key] for x in records if x["demonstration"] == kind]))
+
+    return {
+        "rows": records,
+        "mean": {k: {key: mean_of(k, key) for key in header[2:]} for k in demos},
+        "theta_min": tm,
+        "grid": grid.tolist(),
+        "figure": "irl_vs_dof.png",
+    }
+
+
+if __name__ == "__main__":
+    sys.exit(script_main(NAME, Config, main))
