@@ -17,6 +17,7 @@ EXPERIMENTS: dict[str, str] = {
     "fig04_demonstrations": (
         "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"
     ),
+    "fig06_recognition": "Figs. 6-8: recognising goal-failed vs goal-achieved actions by feature",
     "fig10_completion": (
         "Fig. 10: DoF-dynamics log-likelihood over the goal G, three imitator bodies"
     ),
