@@ -89,6 +89,7 @@ __all__ = [
     "boltzmann_log_policy",
     "build_pendulum_mdp",
     "default_actions",
+    "demonstration_mdp",
     "discretise_actions",
     "empirical_visitation",
     "fit_maxent_irl",
@@ -1172,6 +1173,37 @@ class IRLResult:
 START_STATES = ("occupancy", "uniform")
 
 
+def demonstration_mdp(
+    trajectory: Trajectory,
+    *,
+    tiles: tuple[int, int] = (64, 64),
+    every: int = 3,
+    actions: Any = None,
+    num_actions: int = 9,
+    samples_per_tile: int = 32,
+    start_states: str = "uniform",
+    seed: int = 0,
+) -> TabularMDP:
+    """The tabular pendulum MDP of a demonstration's body (see :func:`build_pendulum_mdp`).
+
+    Actions default to ``num_actions`` torques spanning the demonstration's observed
+    control torques; ``start_states="occupancy"`` samples transitions from the
+    demonstration's own states instead of uniformly inside each tile.
+    """
+    th, om, tq = _trajectory_arrays(trajectory)
+    acts = default_actions(tq, num_actions) if actions is None else _validate_actions(actions)
+    return build_pendulum_mdp(
+        trajectory.body,
+        acts,
+        tiling=TileCoding(_tiles_pair(tiles)),
+        every=every,
+        dt=trajectory.dt,
+        samples_per_tile=samples_per_tile,
+        seed=seed,
+        occupancy=(th, om) if start_states == "occupancy" else None,
+    )
+
+
 def fit_maxent_irl(
     trajectory: Trajectory,
     *,
@@ -1238,16 +1270,15 @@ def fit_maxent_irl(
         raise ValueError(f"start_states must be one of {START_STATES}, got {start_states!r}")
     th, om, tq = _trajectory_arrays(trajectory)
     if mdp is None:
-        acts = default_actions(tq, num_actions) if actions is None else _validate_actions(actions)
-        mdp = build_pendulum_mdp(
-            trajectory.body,
-            acts,
-            tiling=TileCoding(tiles),
+        mdp = demonstration_mdp(
+            trajectory,
+            tiles=tiles,
             every=every,
-            dt=trajectory.dt,
+            actions=actions,
+            num_actions=num_actions,
             samples_per_tile=samples_per_tile,
+            start_states=start_states,
             seed=seed,
-            occupancy=(th, om) if start_states == "occupancy" else None,
         )
     elif not isinstance(mdp, TabularMDP) or mdp.tiling is None:
         raise ValueError("mdp must be a TabularMDP with a tiling")

@@ -56,8 +56,7 @@ from goalbayes.irl import (
     TabularMDP,
     TileCoding,
     boltzmann_log_policy,
-    build_pendulum_mdp,
-    default_actions,
+    demonstration_mdp,
     observed_state_actions,
 )
 from goalbayes.pendulum import Trajectory
@@ -230,21 +229,15 @@ def goal_log_likelihood(
         raise ValueError(f"start_states must be 'uniform' or 'occupancy', got {start_states!r}")
     theta_min = float(trajectory.body.theta_min)
     if mdp is None:
-        tq = trajectory.torque.detach().numpy()
-        acts = default_actions(tq, num_actions) if actions is None else actions
-        mdp = build_pendulum_mdp(
-            trajectory.body,
-            acts,
-            tiling=TileCoding(tiles),
+        mdp = demonstration_mdp(
+            trajectory,
+            tiles=tiles,
             every=every,
-            dt=trajectory.dt,
+            actions=actions,
+            num_actions=num_actions,
             samples_per_tile=samples_per_tile,
+            start_states=start_states,
             seed=seed,
-            occupancy=(
-                (trajectory.theta.detach().numpy(), trajectory.omega.detach().numpy())
-                if start_states == "occupancy"
-                else None
-            ),
         )
     elif mdp.tiling is None or mdp.action_values is None:
         raise ValueError("mdp must carry a tiling and action_values")
