@@ -20,7 +20,7 @@ from goalbayes import transitions as _transitions
 from goalbayes.cache import Cache, cached, source_digest
 from goalbayes.likelihood import DoFLikelihood, single_swings
 from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed
+from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, regular_grid
 
 #: The imitator's pendulums of paper 4.3: (mass, length).
 CONDITIONS: dict[str, tuple[float, float]] = {
@@ -84,8 +84,7 @@ class CompletionConfig(ExperimentConfig):
     @property
     def goals(self) -> np.ndarray:
         """The candidate goal grid ``0, step, ..., max`` (paper: 0, 0.05, ..., 0.9)."""
-        n = int(math.floor(self.goal_max / self.goal_step + 1e-9)) + 1
-        return np.round(np.arange(n) * self.goal_step, 10)
+        return regular_grid(self.goal_step, self.goal_max)
 
     def demo_body(self) -> Pendulum:
         return Pendulum(theta_min=self.theta_min, noise_std=self.noise_std)

@@ -25,7 +25,14 @@ import time
 import numpy as np
 
 from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+from goalbayes.runs import (
+    ConfigError,
+    ExperimentConfig,
+    RunDir,
+    child_seed,
+    regular_grid,
+    script_main,
+)
 
 NAME = "goal_posterior"
 DESCRIPTION = "Posterior over the goal G of a goal-failed (or a user's observed) demonstration"
@@ -99,8 +106,7 @@ class Config(ExperimentConfig):
 
     @property
     def goals(self) -> np.ndarray:
-        n = int(math.floor(self.goal_max / self.goal_step + 1e-9)) + 1
-        return np.round(np.arange(n) * self.goal_step, 10)
+        return regular_grid(self.goal_step, self.goal_max)
 
 
 def load_demonstration(config: Config):

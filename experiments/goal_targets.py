@@ -18,7 +18,14 @@ import sys
 import numpy as np
 
 from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+from goalbayes.runs import (
+    ConfigError,
+    ExperimentConfig,
+    RunDir,
+    child_seed,
+    regular_grid,
+    script_main,
+)
 
 NAME = "goal_targets"
 DESCRIPTION = "P(G < theta_min) for goal-failed vs goal-achieved demonstrations over seeds"
@@ -68,8 +75,7 @@ class Config(ExperimentConfig):
 
     @property
     def goals(self) -> np.ndarray:
-        n = int(math.floor(self.goal_max / self.goal_step + 1e-9)) + 1
-        return np.round(np.arange(n) * self.goal_step, 10)
+        return regular_grid(self.goal_step, self.goal_max)
 
 
 def main(config: Config, run: RunDir) -> dict:

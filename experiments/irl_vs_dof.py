@@ -25,7 +25,14 @@ from goalbayes.experiments._completion import table_csv, table_markdown
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.irl import irl_goal_posterior
 from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+from goalbayes.runs import (
+    ConfigError,
+    ExperimentConfig,
+    RunDir,
+    child_seed,
+    regular_grid,
+    script_main,
+)
 
 NAME = "irl_vs_dof"
 DESCRIPTION = "Bayesian IRL vs the DoF goal model: P(G < theta_min) and posterior means"
@@ -72,8 +79,7 @@ class Config(ExperimentConfig):
 
     @property
     def grid(self) -> np.ndarray:
-        n = int(math.floor(self.goal_max / self.goal_step + 1e-9)) + 1
-        return np.round(np.arange(n) * self.goal_step, 10)
+        return regular_grid(self.goal_step, self.goal_max)
 
 
 def main(config: Config, run: RunDir) -> dict:

@@ -21,7 +21,15 @@ import sys
 import numpy as np
 
 from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, numpy_rng, script_main
+from goalbayes.runs import (
+    ConfigError,
+    ExperimentConfig,
+    RunDir,
+    child_seed,
+    numpy_rng,
+    regular_grid,
+    script_main,
+)
 
 NAME = "sbc_goal"
 DESCRIPTION = (
@@ -75,8 +83,7 @@ class Config(ExperimentConfig):
 
     @property
     def goals(self) -> np.ndarray:
-        n = int(math.floor(self.goal_max / self.goal_step + 1e-9)) + 1
-        return np.round(np.arange(n) * self.goal_step, 10)
+        return regular_grid(self.goal_step, self.goal_max)
 
 
 def _posterior(log_lik: np.ndarray, tau: float) -> np.ndarray:

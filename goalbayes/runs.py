@@ -55,6 +55,7 @@ __all__ = [
     "load_config",
     "manifest",
     "numpy_rng",
+    "regular_grid",
     "script_main",
     "toml_from_config",
 ]
@@ -85,6 +86,18 @@ def child_seed(seed: int, *keys: int | str) -> int:
 def numpy_rng(seed: int, *keys: int | str) -> np.random.Generator:
     """A numpy Generator seeded by :func:`child_seed`."""
     return np.random.default_rng(child_seed(seed, *keys))
+
+
+def regular_grid(step: float, maximum: float) -> np.ndarray:
+    """The grid ``0, step, 2 step, ...`` up to ``maximum`` (inclusive, to rounding).
+
+    Values are rounded to 10 decimals so that grids built from the same settings compare
+    equal (the paper's goal grid is ``regular_grid(0.05, 0.9)``: 19 points).
+    """
+    if not (step > 0 and maximum >= 0 and math.isfinite(step) and math.isfinite(maximum)):
+        raise ValueError(f"need step > 0 and maximum >= 0, got step={step}, maximum={maximum}")
+    n = int(math.floor(maximum / step + 1e-9)) + 1
+    return np.round(np.arange(n) * step, 10)
 
 
 # --------------------------------------------------------------------------- atomic files
