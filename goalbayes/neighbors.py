@@ -36,12 +36,13 @@ Conventions:
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["as_points", "knn_distances"]
+__all__ = ["as_points", "default_workers", "knn_distances"]
 
 
 def as_points(x: Any, name: str = "points", *, min_ndim: int = 2) -> np.ndarray:
@@ -130,6 +131,12 @@ def _query_one(
     return out_d, out_i
 
 
+def default_workers() -> int:
+    """KD-tree query threads: ``OMP_NUM_THREADS`` when set to a positive integer, else -1."""
+    value = os.environ.get("OMP_NUM_THREADS", "")
+    return int(value) if value.isdigit() and int(value) > 0 else -1
+
+
 def knn_distances(
     points: Any,
     reference: Any = None,
@@ -138,7 +145,7 @@ def knn_distances(
     theiler: int = 0,
     exclude_zero: bool = False,
     min_distance: float = 0.0,
-    workers: int = -1,
+    workers: int | None = None,
     return_indices: bool = False,
 ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Sorted distances from each point to its ``k`` nearest neighbours in a reference set.
@@ -155,7 +162,9 @@ def knn_distances(
             point), so that the ``k`` distances are to points at other locations.
         min_distance: Floor applied to every returned distance (``>= 0``; 0 keeps exact
             zeros from repeated points).
-        workers: Threads for the tree query (scipy convention, -1 = all cores).
+        workers: Threads for the tree query (scipy convention, -1 = all cores). ``None``
+            (default) honours ``OMP_NUM_THREADS`` when it is set (so a process-pool worker
+            limited to one thread does not oversubscribe the cores) and is -1 otherwise.
         return_indices: Also return the neighbours' row indices in the reference set.
 
     Returns:
@@ -172,7 +181,7 @@ def knn_distances(
     pts = as_points(points, "points")
     k = _check_int("k", k, 1)
     theiler = _check_int("theiler", theiler, 0)
-    workers = int(workers)
+    workers = default_workers() if workers is None else int(workers)
     min_distance = float(min_distance)
     if not np.isfinite(min_distance) or min_distance < 0:
         raise ValueError(f"min_distance must be finite and >= 0, got {min_distance}")

@@ -138,3 +138,19 @@ def test_bad_input_raises(kwargs, message):
     kwargs = {"k": 2, **kwargs}
     with pytest.raises(ValueError, match=message):
         knn_distances(**kwargs)
+
+
+def test_default_workers_follow_omp_num_threads(monkeypatch):
+    # A worker process limited to one thread (goalbayes.executors.limit_threads sets
+    # OMP_NUM_THREADS=1) must not start a KD-tree thread per core; results are the same.
+    from goalbayes.neighbors import default_workers
+
+    pts = np.random.default_rng(0).normal(size=(300, 3))
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    assert default_workers() == -1
+    all_cores = knn_distances(pts, k=5)
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    assert default_workers() == 1
+    np.testing.assert_array_equal(knn_distances(pts, k=5), all_cores)
+    monkeypatch.setenv("OMP_NUM_THREADS", "junk")
+    assert default_workers() == -1
