@@ -37,9 +37,9 @@ _FIG06_PAPER = {
     "velocity": "~50% (chance)",
     "acceleration": "~50% (chance)",
     "jerk": "~50% (chance)",
-    "spectrum": "~50% (chance)",
+    "power_spectrum": "~50% (chance)",
     "energy": "~95%",
-    "dimension": "~92%",
+    "pointwise_dimension": "~92%",
 }
 NA = "n/a"
 
@@ -81,21 +81,6 @@ def _walk(d: Any, prefix: str = "") -> Iterable[tuple[str, Any]]:
         yield prefix, d
 
 
-def _find_accuracy(summary: Mapping[str, Any], feature: str) -> Any:
-    """A numeric accuracy for ``feature`` anywhere in the summary (fig06 keys vary)."""
-    best = None
-    for path, v in _walk(summary):
-        low = path.lower()
-        if feature in low and isinstance(v, (int, float)) and not isinstance(v, bool):
-            parts = low.split(".")
-            score = ("balanced" in low) * 2 + ("accuracy" in low) + (parts[-1] == feature)
-            if "sd" in parts[-1] or "std" in parts[-1] or "p_value" in low:
-                continue
-            if best is None or score > best[0]:
-                best = (score, v)
-    return None if best is None else best[1]
-
-
 def _pct(v: Any) -> str:
     if not isinstance(v, (int, float)) or isinstance(v, bool):
         return NA
@@ -123,7 +108,7 @@ def _fig04(s: Mapping[str, Any]) -> Rows:
 
 def _fig06(s: Mapping[str, Any]) -> Rows:
     return [
-        (f"{feature} accuracy", paper, _pct(_find_accuracy(s, feature)))
+        (f"{feature} accuracy", paper, _pct(_get(s, "accuracy", feature, "mean")))
         for feature, paper in _FIG06_PAPER.items()
     ]
 
@@ -165,15 +150,14 @@ def _fig12(s: Mapping[str, Any]) -> Rows:
 
 
 def _fig13(s: Mapping[str, Any]) -> Rows:
-    def pick(*names: str) -> Any:
-        for path, v in _walk(s):
-            if any(n in path.lower() for n in names):
-                return v
-        return None
-
+    top = _get(s, "argmax") or {}
+    goal = _get(s, "true_goal_tile") or {}
+    state = f"({_num(top.get('angle'))}, {_num(top.get('velocity'))})" if top else NA
+    rank = f"{goal.get('rank')} of {goal.get('num_tiles')}" if goal else NA
     return [
-        ("state of maximum reward", "(±pi/8, 0)", _num(pick("argmax", "max_reward_state"))),
-        ("reward at G = 0 vs at the bound", "low at G = 0", _num(pick("reward_at_goal", "g0"))),
+        ("state (angle, velocity) of maximum reward", "(±pi/8, 0)", state),
+        ("reward at (0, 0)", "low", _num(_get(s, "reward_at_origin"))),
+        ("rank of the true goal's tile (1 = highest reward)", "far from the top", rank),
     ]
 
 
