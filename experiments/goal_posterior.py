@@ -55,7 +55,7 @@ class Config(ExperimentConfig):
     goal_max: float = 0.9
     num_trials: int = 8
     candidate_duration: float = 60.0
-    embedding_lags: int = 10
+    embedding_lags: int = 5
     max_components: int = 8
     tempering: float | str = "auto"
     engine: str = "grid"

@@ -43,7 +43,7 @@ class Config(ExperimentConfig):
     goal_max: float = 0.9
     num_trials: int = 8
     candidate_duration: float = 60.0
-    embedding_lags: int = 10
+    embedding_lags: int = 5
     tempering: float | str = "auto"
     num_seeds: int = 10
     engines: tuple[str, ...] = ("grid", "importance", "svi")

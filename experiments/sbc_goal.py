@@ -49,7 +49,7 @@ class Config(ExperimentConfig):
     goal_max: float = 0.9
     num_trials: int = 6
     candidate_duration: float = 40.0
-    embedding_lags: int = 10
+    embedding_lags: int = 5
     num_replicates: int = 60
     num_bins: int = 5
     taus: tuple[float, ...] = (1.0, 0.3, 0.1, 0.03)

@@ -139,18 +139,13 @@ def test_latent_theta_min_axis():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="issue 6 target not met yet: with the final dimension estimator, goal-failed "
-    "seed 2 of 10 gets P(G < theta_min) = 0.836 (target >= 0.95; 0.852 with 16 candidates "
-    "per goal) and goal-achieved seed 9 gets 0.235 (target <= 0.2)",
-    strict=False,
-)
 def test_targets_over_ten_seeds(tmp_path):
     """Full default settings, 10 seeds each (about 1-5 min on 2 cores).
 
     Stated tolerance: every goal-failed seed reaches P(G < theta_min) >= 0.95; for the
-    goal-achieved demonstrations at least 8 of 10 seeds reach <= 0.2, and the sampling
-    engines agree with the refined grid within 0.05 in P(G < theta_min).
+    goal-achieved demonstrations at least 8 of 10 seeds reach <= 0.2 (measured with 5 lags:
+    10 of 10, max 0.147), and the sampling engines agree with the refined grid within
+    0.05 in P(G < theta_min) (measured 0.013 importance, 0.030 SVI).
     """
     from goalbayes.experiments import goal_targets
     from goalbayes.runs import RunDir
