@@ -106,10 +106,6 @@ def _param_to_json(value: Param) -> float | list[float]:
     return value.tolist() if isinstance(value, torch.Tensor) else float(value)
 
 
-def _params_equal(a: Param, b: Param) -> bool:
-    return _param_to_json(a) == _param_to_json(b)
-
-
 def _batch_size(named: Mapping[str, Param]) -> int | None:
     """The common length B of the 1-D parameters, or None when all are scalars."""
     size: int | None = None
