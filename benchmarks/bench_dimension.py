@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from goalbayes.dimension import WeibullGammaMixture
+from goalbayes.dimension.mixture import WeibullGammaMixture
+from goalbayes.dimension.neighbors import knn_distances
 from goalbayes.features import delay_embed
-from goalbayes.neighbors import knn_distances
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
 
 THETA_MIN = math.pi / 8
 

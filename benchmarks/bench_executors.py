@@ -18,10 +18,10 @@ import time
 
 import numpy as np
 
-from goalbayes.executors import DaskExecutor, ProcessExecutor, SerialExecutor
 from goalbayes.experiments import fig10_completion
 from goalbayes.experiments._completion import Timer, counts_cell, demo_likelihood
-from goalbayes.runs import RunDir
+from goalbayes.workflow.executors import DaskExecutor, ProcessExecutor, SerialExecutor
+from goalbayes.workflow.runs import RunDir
 
 
 def _time_grid(executor, likelihood, config) -> tuple[float, dict]:

@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from goalbayes import irl
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.irl import maxent as irl
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
 
 BUDGET_S = 20.0
 

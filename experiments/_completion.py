@@ -11,16 +11,16 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from goalbayes import dimension as _dimension
 from goalbayes import features as _features
-from goalbayes import likelihood as _likelihood
-from goalbayes import neighbors as _neighbors
-from goalbayes import pendulum as _pendulum
-from goalbayes import transitions as _transitions
-from goalbayes.cache import Cache, cached, source_digest
-from goalbayes.likelihood import DoFLikelihood, single_swings
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, regular_grid
+from goalbayes.dimension import mixture as _dimension
+from goalbayes.dimension import neighbors as _neighbors
+from goalbayes.sim import pendulum as _pendulum
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.symbols import likelihood as _likelihood
+from goalbayes.symbols import transitions as _transitions
+from goalbayes.symbols.likelihood import DoFLikelihood, single_swings
+from goalbayes.workflow.cache import Cache, cached, source_digest
+from goalbayes.workflow.runs import ConfigError, ExperimentConfig, RunDir, child_seed, regular_grid
 
 #: The imitator's pendulums of paper 4.3: (mass, length).
 CONDITIONS: dict[str, tuple[float, float]] = {

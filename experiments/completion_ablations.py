@@ -14,7 +14,7 @@ import sys
 
 from goalbayes.experiments import fig10_completion
 from goalbayes.experiments._completion import CompletionConfig, table_csv, table_markdown
-from goalbayes.runs import ConfigError, RunDir, script_main
+from goalbayes.workflow.runs import ConfigError, RunDir, script_main
 
 NAME = "completion_ablations"
 DESCRIPTION = "Ablation table of Fig. 10: K, noise, lags, pseudocount, direction"

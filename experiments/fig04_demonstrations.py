@@ -15,8 +15,8 @@ import sys
 
 import numpy as np
 
-from goalbayes.pendulum import EnergyController, Pendulum, degree_of_optimality, simulate
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, script_main
+from goalbayes.sim.pendulum import EnergyController, Pendulum, degree_of_optimality, simulate
+from goalbayes.workflow.runs import ConfigError, ExperimentConfig, RunDir, script_main
 
 NAME = "fig04_demonstrations"
 DESCRIPTION = "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"

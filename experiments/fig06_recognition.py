@@ -37,7 +37,6 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from goalbayes.pendulum import EnergyController, Pendulum, Trajectory, simulate
 from goalbayes.recognition import (
     FEATURES,
     DensityClassifier,
@@ -48,7 +47,8 @@ from goalbayes.recognition import (
     summarize,
     window_accuracy,
 )
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+from goalbayes.sim.pendulum import EnergyController, Pendulum, Trajectory, simulate
+from goalbayes.workflow.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
 
 NAME = "fig06_recognition"
 DESCRIPTION = "Figs. 6-8: recognising goal-failed vs goal-achieved actions by feature densities"

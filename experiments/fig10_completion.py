@@ -33,8 +33,8 @@ from goalbayes.experiments._completion import (
     table_csv,
     table_markdown,
 )
-from goalbayes.likelihood import DoFLikelihood
-from goalbayes.runs import RunDir, child_seed, script_main
+from goalbayes.symbols.likelihood import DoFLikelihood
+from goalbayes.workflow.runs import RunDir, child_seed, script_main
 
 NAME = "fig10_completion"
 DESCRIPTION = "Fig. 10: DoF-dynamics log-likelihood over the goal G, three imitator bodies"

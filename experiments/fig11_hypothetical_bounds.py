@@ -27,7 +27,7 @@ from goalbayes.experiments.fig10_completion import (
     curves_from_counts,
     stack_counts,
 )
-from goalbayes.runs import ConfigError, RunDir, script_main
+from goalbayes.workflow.runs import ConfigError, RunDir, script_main
 
 NAME = "fig11_hypothetical_bounds"
 DESCRIPTION = "Fig. 11: log-likelihood over G under hypothetical bounds"

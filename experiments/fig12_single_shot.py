@@ -28,7 +28,7 @@ from goalbayes.experiments._completion import (
     single_shot_cell,
     split_test,
 )
-from goalbayes.runs import ConfigError, RunDir, child_seed, script_main
+from goalbayes.workflow.runs import ConfigError, RunDir, child_seed, script_main
 
 NAME = "fig12_single_shot"
 DESCRIPTION = "Fig. 12: single-shot completion from 30 one-swing demonstrations"

@@ -18,9 +18,9 @@ import sys
 import numpy as np
 from scipy.stats import spearmanr
 
-from goalbayes.irl import START_STATES, fit_maxent_irl
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+from goalbayes.irl.maxent import START_STATES, fit_maxent_irl
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.workflow.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
 
 NAME = "fig13_irl"
 DESCRIPTION = "Fig. 13: MaxEnt IRL reward map of the goal-failed demonstration (64 x 64 tiles)"

@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import (
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.workflow.runs import (
     ConfigError,
     ExperimentConfig,
     RunDir,
@@ -86,7 +86,7 @@ class Config(ExperimentConfig):
         elif not 0 < self.tempering <= 1:
             raise ConfigError(f"tempering must be in (0, 1], got {self.tempering}")
         if self.observed_path is not None:
-            from goalbayes.io import load_series
+            from goalbayes.sim.io import load_series
 
             try:
                 load_series(self.observed_path)
@@ -112,7 +112,7 @@ class Config(ExperimentConfig):
 def load_demonstration(config: Config):
     """The demonstration: the user's series, or the built-in goal-failed simulation."""
     if config.observed_path is not None:
-        from goalbayes.io import as_demonstration, load_series
+        from goalbayes.sim.io import as_demonstration, load_series
 
         t, th = load_series(config.observed_path)
         return as_demonstration(t, th, theta_min=config.theta_min, noise_std=config.noise_std)

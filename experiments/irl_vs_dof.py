@@ -24,8 +24,8 @@ import numpy as np
 from goalbayes.experiments._completion import table_csv, table_markdown
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.irl import irl_goal_posterior
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import (
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.workflow.runs import (
     ConfigError,
     ExperimentConfig,
     RunDir,

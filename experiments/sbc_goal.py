@@ -20,8 +20,8 @@ import sys
 
 import numpy as np
 
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.runs import (
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.workflow.runs import (
     ConfigError,
     ExperimentConfig,
     RunDir,

@@ -7,7 +7,7 @@ install as :mod:`goalbayes.models` and experiments as :mod:`goalbayes.experiment
 
 __version__ = "0.1.0"
 
-from goalbayes.pendulum import (  # noqa: E402
+from goalbayes.sim.pendulum import (  # noqa: E402
     EnergyController,
     Pendulum,
     Trajectory,

@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from goalbayes.runs import ConfigError, _jsonable, execute, load_config, toml_from_config
+from goalbayes.workflow.runs import ConfigError, _jsonable, execute, load_config, toml_from_config
 
 #: The experiment ``goalbayes demo`` runs.
 DEMO_EXPERIMENT = "goal_posterior"
@@ -93,14 +93,14 @@ def _config(module, args: argparse.Namespace, **overrides: Any):
 def _cache(args: argparse.Namespace):
     if getattr(args, "no_cache", False):
         return None
-    from goalbayes.cache import Cache
+    from goalbayes.workflow.cache import Cache
 
     root = getattr(args, "cache_dir", None) or os.environ.get("GOALBAYES_CACHE_DIR", _DEFAULT_CACHE)
     return Cache(root)
 
 
 def _executor(args: argparse.Namespace):
-    from goalbayes.executors import make_executor
+    from goalbayes.workflow.executors import make_executor
 
     name = getattr(args, "executor", None)
     scheduler = getattr(args, "scheduler", None)
@@ -208,7 +208,7 @@ def _cmd_infer(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from goalbayes.report import paper_experiments, write_report
+    from goalbayes.workflow.report import paper_experiments, write_report
 
     names = paper_experiments(_experiments())
     if args.only:
@@ -275,7 +275,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with pd.option_context("display.width", 160, "display.max_columns", 20):
         print(table.to_string())
     if args.out:
-        from goalbayes.runs import atomic_write_text
+        from goalbayes.workflow.runs import atomic_write_text
 
         atomic_write_text(args.out, table.to_csv())
         print(f"table: {args.out}")

@@ -67,7 +67,7 @@ from sklearn.mixture import GaussianMixture
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_array, check_is_fitted
 
-from goalbayes.dimension import WeibullGammaMixture
+from goalbayes.dimension.mixture import WeibullGammaMixture
 from goalbayes.features import (
     acceleration,
     delay_embed,

@@ -38,7 +38,7 @@ from pyro.infer.autoguide import AutoDelta
 from pyro.infer.autoguide.initialization import init_to_value
 from scipy.special import digamma, polygamma
 
-from goalbayes.dimension import SHAPE_BOUNDS, WeibullGamma, local_dimension
+from goalbayes.dimension.mixture import SHAPE_BOUNDS, WeibullGamma, local_dimension
 
 __all__ = ["default_init", "fit_map", "weibull_gamma_mixture"]
 

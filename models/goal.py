@@ -49,15 +49,15 @@ from pyro.distributions import constraints
 from pyro.ops.indexing import Vindex
 
 from goalbayes.features import bottom_passages
-from goalbayes.inference import (
+from goalbayes.inference.engines import (
     GoalPosterior,
     enumerate_posterior,
     importance_posterior,
     svi_posterior,
 )
-from goalbayes.likelihood import DoFLikelihood, simulate_candidates
-from goalbayes.pendulum import Pendulum, Trajectory
-from goalbayes.transitions import transition_counts
+from goalbayes.sim.pendulum import Pendulum, Trajectory
+from goalbayes.symbols.likelihood import DoFLikelihood, simulate_candidates
+from goalbayes.symbols.transitions import transition_counts
 
 __all__ = [
     "DEFAULT_GOAL_MAX",
@@ -489,7 +489,7 @@ def infer_goal(
 
     Args:
         demonstration: One observed movement (a one-trial Trajectory, transient dropped;
-            see :mod:`goalbayes.io` for a user's angle series).
+            see :mod:`goalbayes.sim.io` for a user's angle series).
         body: The imitator's pendulum; ``None``: the demonstration's own (same-pendulum
             condition).
         model: ``"default"`` (the DoF-dynamics goal model of this module).

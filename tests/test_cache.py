@@ -6,9 +6,9 @@ import json
 
 import numpy as np
 
-from goalbayes.cache import Cache, cached, config_hash
 from goalbayes.experiments import fig10_completion
-from goalbayes.runs import execute
+from goalbayes.workflow.cache import Cache, cached, config_hash
+from goalbayes.workflow.runs import execute
 
 
 def test_config_hash_is_stable_and_sensitive():

@@ -44,7 +44,7 @@ import pytest  # noqa: E402
 
 import goalbayes.experiments as experiments  # noqa: E402
 from goalbayes.cli import build_parser  # noqa: E402
-from goalbayes.runs import load_config  # noqa: E402
+from goalbayes.workflow.runs import load_config  # noqa: E402
 
 CONFIG_DIR = Path(experiments.__file__).parent / "configs"
 #: configs/*.toml written by `goalbayes config NAME` and kept equal to the defaults.

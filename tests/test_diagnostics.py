@@ -12,7 +12,7 @@ import torch
 from scipy.special import logsumexp
 
 from goalbayes.diagnostics import compare, exact_loo, sbc_uniformity, to_inference_data
-from goalbayes.inference import enumerate_posterior
+from goalbayes.inference.engines import enumerate_posterior
 
 VALUES = torch.tensor([-1.0, 0.0, 0.5, 1.5], dtype=torch.float64)
 Y = torch.tensor([0.3, 0.8, -0.2, 1.1, 0.4, 2.5], dtype=torch.float64)

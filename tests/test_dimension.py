@@ -1,4 +1,4 @@
-"""Tests of goalbayes.dimension: the Weibull-gamma law, its EM mixture, and the estimator.
+"""Tests of goalbayes.dimension.mixture: the Weibull-gamma law, its EM mixture, and the estimator.
 
 Every statistical test states its seed and tolerance. Truth sets use N >= 2000 points.
 Uniform sets are built *without boundary* (a boundary biases K-NN dimension estimates low):
@@ -21,7 +21,7 @@ from scipy import integrate, stats
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from goalbayes.dimension import (
+from goalbayes.dimension.mixture import (
     WeibullGamma,
     WeibullGammaMixture,
     fit_weibull_gamma_mixture,
@@ -399,7 +399,7 @@ def test_predict_with_reference_is_subset_invariant():
 def pendulum():
     """Goal-failed demonstrations (noise 1, 20 lags): A, B (60 s runs) and a 110-s run."""
     from goalbayes.features import delay_embed
-    from goalbayes.pendulum import EnergyController, Pendulum, simulate
+    from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
 
     def run(seed, duration):
         tr = simulate(

@@ -8,15 +8,15 @@ import json
 import numpy as np
 import pytest
 
-from goalbayes.executors import (
+from goalbayes.experiments import fig10_completion
+from goalbayes.workflow.executors import (
     DaskExecutor,
     ProcessExecutor,
     Progress,
     SerialExecutor,
     make_executor,
 )
-from goalbayes.experiments import fig10_completion
-from goalbayes.runs import RunDir, execute, numpy_rng
+from goalbayes.workflow.runs import RunDir, execute, numpy_rng
 
 
 def _toy_cell(shared, args):

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import goalbayes.experiments as experiments
-from goalbayes.runs import execute
+from goalbayes.workflow.runs import execute
 
 EXPERIMENT_DIR = Path(experiments.__file__).parent
 

@@ -11,7 +11,7 @@ import pytest
 import torch
 from scipy import stats
 
-from goalbayes.inference import (
+from goalbayes.inference.engines import (
     GoalPosterior,
     enumerate_posterior,
     enumeration_marginals,

@@ -1,11 +1,11 @@
-"""goalbayes.io: loading and validating observed angle series."""
+"""goalbayes.sim.io: loading and validating observed angle series."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from goalbayes.io import MIN_SAMPLES, as_demonstration, load_series
+from goalbayes.sim.io import MIN_SAMPLES, as_demonstration, load_series
 
 
 def _series(n=600, dt=0.01):

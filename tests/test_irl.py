@@ -1,4 +1,4 @@
-"""Tests of the tile coding, the tabular MDPs and MaxEnt IRL (goalbayes.irl)."""
+"""Tests of the tile coding, the tabular MDPs and MaxEnt IRL (goalbayes.irl.maxent)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import scipy.sparse as sp
 import torch
 from scipy.special import logsumexp
 
-from goalbayes import irl
-from goalbayes.pendulum import EnergyController, Pendulum, ZeroController, simulate
+from goalbayes.irl import maxent as irl
+from goalbayes.sim.pendulum import EnergyController, Pendulum, ZeroController, simulate
 
 PI8 = math.pi / 8
 

@@ -9,8 +9,13 @@ import pytest
 import torch
 
 from goalbayes.features import bottom_passages, one_swing
-from goalbayes.likelihood import DoFLikelihood, as_movements, simulate_candidates, single_swings
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.symbols.likelihood import (
+    DoFLikelihood,
+    as_movements,
+    simulate_candidates,
+    single_swings,
+)
 
 PI8 = math.pi / 8
 

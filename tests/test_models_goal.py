@@ -16,7 +16,7 @@ from goalbayes.models.goal import (
     check_prior,
     infer_goal,
 )
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
 
 TM = math.pi / 8
 GOALS = np.round(np.arange(10) * 0.1, 10)
@@ -148,7 +148,7 @@ def test_targets_over_ten_seeds(tmp_path):
     0.05 in P(G < theta_min) (measured 0.013 importance, 0.030 SVI).
     """
     from goalbayes.experiments import goal_targets
-    from goalbayes.runs import RunDir
+    from goalbayes.workflow.runs import RunDir
 
     out = goal_targets.main(goal_targets.Config(), RunDir(tmp_path))
     assert out["goal_failed"]["fraction_met"] == 1.0
@@ -165,7 +165,7 @@ def test_sbc_rank_uniformity(tmp_path):
     test 1% of the time (seeded, so the outcome is fixed for the default seed).
     """
     from goalbayes.experiments import sbc_goal
-    from goalbayes.runs import RunDir
+    from goalbayes.workflow.runs import RunDir
 
     out = sbc_goal.main(sbc_goal.Config(), RunDir(tmp_path))
     assert out["results"]["auto"]["p_value"] > 0.01

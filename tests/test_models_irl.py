@@ -10,9 +10,9 @@ import pytest
 import torch
 from pyro import poutine
 
-from goalbayes import irl
+from goalbayes.irl import maxent as irl
 from goalbayes.models import irl as birl
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
 
 PI8 = math.pi / 8
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from goalbayes.pendulum import (
+from goalbayes.sim.pendulum import (
     EnergyController,
     Pendulum,
     Trajectory,

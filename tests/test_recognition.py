@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from goalbayes.dimension import WeibullGammaMixture
+from goalbayes.dimension.mixture import WeibullGammaMixture
 from goalbayes.experiments import fig06_recognition as fig06
-from goalbayes.pendulum import EnergyController, Pendulum, simulate
 from goalbayes.recognition import (
     FEATURES,
     DensityClassifier,
@@ -34,7 +33,8 @@ from goalbayes.recognition import (
     window_log_densities,
     wrap_angle,
 )
-from goalbayes.runs import ConfigError
+from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.workflow.runs import ConfigError
 
 
 def binomial_tol(n: int, p: float = 0.5, k: float = 4.0) -> float:

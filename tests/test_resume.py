@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from goalbayes.experiments import fig10_completion
-from goalbayes.runs import ConfigError, execute, toml_from_config
+from goalbayes.workflow.runs import ConfigError, execute, toml_from_config
 
 #: 2 conditions x 19 goals = 38 cells of a few tenths of a second each.
 CONFIG = fig10_completion.Config().smoke().replace(goal_step=0.05, conditions=("same", "mass4"))

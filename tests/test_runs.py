@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from goalbayes.runs import (
+from goalbayes.workflow.runs import (
     ConfigError,
     ExperimentConfig,
     RunDir,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from goalbayes.transitions import (
+from goalbayes.symbols.transitions import (
     conditional_probabilities,
     joint_probabilities,
     markov_log_likelihood,

@@ -1,6 +1,6 @@
 """K-nearest-neighbour distances of point sets against reference sets (DESIGN 4.1).
 
-The pointwise-dimension estimator (:mod:`goalbayes.dimension`) needs, for every point ``x``
+The pointwise-dimension estimator (:mod:`goalbayes.dimension.mixture`) needs, for every point ``x``
 of a trajectory, the sorted distances ``r_1 <= ... <= r_K`` from ``x`` to its K nearest
 neighbours in a *reference set*: the trajectory itself (completion, paper 4.2) or a training
 trajectory (recognition, paper 3.2). This module computes them with scipy's
@@ -26,7 +26,7 @@ Conventions:
   exactly 0, so the ``k`` distances are to the nearest points at *other* locations
   (rows short of such neighbours are re-queried with more candidates); ``min_distance``
   raises every returned distance to at least that floor (``np.maximum``). The
-  estimator in :mod:`goalbayes.dimension` chooses between the two; see its module
+  estimator in :mod:`goalbayes.dimension.mixture` chooses between the two; see its module
   docstring.
 * *Batches*: ``points`` may have any leading batch shape ``(..., N, D)``; each batch
   element (one trajectory) gets its own tree. ``reference`` is either ``None``, one

@@ -37,8 +37,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from goalbayes.cache import Cache
-    from goalbayes.executors import Executor
+    from goalbayes.workflow.cache import Cache
+    from goalbayes.workflow.executors import Executor
 
 import numpy as np
 
@@ -428,7 +428,7 @@ class RunDir:
     @property
     def executor(self) -> Executor:
         if self._executor is None:
-            from goalbayes.executors import SerialExecutor
+            from goalbayes.workflow.executors import SerialExecutor
 
             self._executor = SerialExecutor()
         return self._executor
@@ -480,7 +480,7 @@ class RunDir:
         Returns:
             ``{key: {name: ndarray}}`` in the order of ``cells``.
         """
-        from goalbayes.executors import Progress
+        from goalbayes.workflow.executors import Progress
 
         keys = [_check_key(k) for k, _ in cells]
         if len(set(keys)) != len(keys):

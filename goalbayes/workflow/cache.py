@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
-from goalbayes.runs import _jsonable, atomic_write_bytes, atomic_write_json
+from goalbayes.workflow.runs import _jsonable, atomic_write_bytes, atomic_write_json
 
 __all__ = ["Cache", "cached", "config_hash", "source_digest"]
 

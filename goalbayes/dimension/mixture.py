@@ -123,7 +123,7 @@ from sklearn.utils.validation import check_array, check_is_fitted, validate_data
 from torch.distributions import constraints
 from torch.distributions.utils import broadcast_all
 
-from goalbayes.neighbors import knn_distances
+from goalbayes.dimension.neighbors import knn_distances
 
 __all__ = [
     "SHAPE_BOUNDS",

@@ -15,7 +15,7 @@ Pieces, each usable on its own:
   ``s * A + a`` holds ``P(. | s, a)``).
 * :func:`build_pendulum_mdp` -- the pendulum MDP: discretised constant-torque actions, each
   held for ``every`` simulator steps; transitions estimated by simulating, with the batched
-  torch physics of :mod:`goalbayes.pendulum` (barrier included), from states drawn
+  torch physics of :mod:`goalbayes.sim.pendulum` (barrier included), from states drawn
   uniformly inside each tile.
 * :func:`soft_backward_pass`, :func:`forward_visitation`, :func:`maxent_irl` -- the MaxEnt
   IRL engine on any :class:`TabularMDP` with tile-indicator (one weight per state) rewards.
@@ -79,7 +79,7 @@ import scipy.optimize
 import scipy.sparse as sp
 import torch
 
-from goalbayes.pendulum import DTYPE, Pendulum, Trajectory
+from goalbayes.sim.pendulum import DTYPE, Pendulum, Trajectory
 
 __all__ = [
     "IRLResult",
@@ -454,7 +454,7 @@ def _constant_torque_step(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """One simulator step under an external torque (control + noise), barrier included.
 
-    The equations of :mod:`goalbayes.pendulum`: semi-implicit Euler on
+    The equations of :mod:`goalbayes.sim.pendulum`: semi-implicit Euler on
     ``m l^2 theta'' = m g l sin(theta) + torque``; a step that would end strictly inside
     ``[-theta_min, theta_min]`` (wrapped) ends on the bound of the side it came from with
     zero velocity. (Re-implemented rather than imported: the simulator's step is private
@@ -522,7 +522,7 @@ def build_pendulum_mdp(
 
     One MDP step is ``every`` simulator steps of length ``dt`` with the action's torque
     held constant; each step adds the body's torque noise ``N(0, noise_std^2)`` and applies
-    the barrier clamp exactly as :mod:`goalbayes.pendulum` does (the same ``_step``).
+    the barrier clamp exactly as :mod:`goalbayes.sim.pendulum` does (the same ``_step``).
     ``P(s' | s, a)`` is the fraction of ``samples_per_tile`` states, drawn uniformly in tile
     ``s``, that end in tile ``s'``. All actions of a tile share start states and noise.
 

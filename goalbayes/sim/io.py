@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from goalbayes.pendulum import EnergyController, Pendulum, Trajectory
+from goalbayes.sim.pendulum import EnergyController, Pendulum, Trajectory
 
 __all__ = ["MIN_SAMPLES", "as_demonstration", "load_series"]
 

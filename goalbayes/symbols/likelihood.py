@@ -10,7 +10,7 @@ Pipeline, fitted once on the demonstration:
 3. a candidate movement is embedded the same way and symbolised by the *same* mixture,
    its neighbours searched within the candidate itself (paper 4.2, step 4: this is what
    abstracts away the imitator's own body; the mixture's scale convention normalises
-   lengths, see :mod:`goalbayes.dimension`); its transitions are counted (``H``).
+   lengths, see :mod:`goalbayes.dimension.mixture`); its transitions are counted (``H``).
 
 Two directions (DESIGN 4.3):
 
@@ -35,10 +35,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes.dimension import WeibullGammaMixture
+from goalbayes.dimension.mixture import WeibullGammaMixture
 from goalbayes.features import delay_embed, one_swing
-from goalbayes.pendulum import EnergyController, Pendulum, Trajectory, simulate
-from goalbayes.transitions import (
+from goalbayes.sim.pendulum import EnergyController, Pendulum, Trajectory, simulate
+from goalbayes.symbols.transitions import (
     DEFAULT_PSEUDOCOUNT,
     conditional_probabilities,
     joint_probabilities,

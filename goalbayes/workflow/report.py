@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from goalbayes.runs import atomic_write_text
+from goalbayes.workflow.runs import atomic_write_text
 
 __all__ = ["PAPER", "build_report", "paper_experiments", "write_report"]
 

@@ -222,7 +222,7 @@ class ProcessExecutor(Executor):
         if self._pool is None:
             ctx = mp.get_context(self.start_method)
             if self.start_method == "forkserver":
-                ctx.set_forkserver_preload(["goalbayes.executors", fn.__module__])
+                ctx.set_forkserver_preload(["goalbayes.workflow.executors", fn.__module__])
             self._pool = cf.ProcessPoolExecutor(
                 max_workers=self.workers, mp_context=ctx, initializer=_process_init
             )

@@ -1,0 +1,1 @@
+"""goalbayes.sim."""
