@@ -32,7 +32,7 @@ CONDITIONS: dict[str, tuple[float, float]] = {
 
 @dataclasses.dataclass(frozen=True)
 class CompletionConfig(ExperimentConfig):
-    """Settings shared by the completion experiments (paper 4.1-4.3, DESIGN 3-4)."""
+    """Settings shared by the completion experiments (paper 4.1-4.3, docs/science.md §3-4)."""
 
     theta_min: float = math.pi / 8
     demo_goal: float = 0.0

@@ -24,7 +24,7 @@ DESCRIPTION = "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstr
 
 @dataclasses.dataclass(frozen=True)
 class Config(ExperimentConfig):
-    """Fig. 4 settings (paper defaults; see DESIGN section 3)."""
+    """Fig. 4 settings (paper defaults; see docs/science.md §3)."""
 
     theta_min: float = math.pi / 8
     noise_std: float = 1.0

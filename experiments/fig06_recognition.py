@@ -129,7 +129,7 @@ class Config(ExperimentConfig):
 
     Attributes:
         theta_min: Half-width of the infeasible region (rad).
-        noise_std: Torque noise sigma per step (DESIGN 3); 0.3 reproduces the paper's
+        noise_std: Torque noise sigma per step (docs/science.md §3); 0.3 reproduces the paper's
             energy accuracy (about 95%; it is 94% here and falls with sigma).
         duration, transient, dt: Run length, dropped transient (s) and time step.
         replicates: Independent train/test pairs per class.

@@ -6,7 +6,7 @@ barrier. The imitator fits the Weibull-gamma mixture once on the demonstration, 
 pendulum ((m, l) = (1, 1), (4, 1) or (1, 2)), and scores each by the DoF-dynamics
 likelihood (mimic direction, normalised per transition; paper eq. 4.4). Per condition, a
 two-sample t-test compares G < theta_min with G >= theta_min. The model direction (the
-demonstration scored under each goal's pooled Markov chain, DESIGN 4.3) is reported beside
+demonstration scored under each goal's pooled Markov chain, docs/science.md §4.3) is reported beside
 it.
 
 Candidates are independent across goals by default (``common_random_numbers = false``),

@@ -1,7 +1,7 @@
 """The main job: posterior over the goal G behind a goal-failed demonstration.
 
 Simulates the built-in goal-failed demonstration (G = 0 on the pendulum with theta_min =
-pi/8; DESIGN 3) -- or loads a user's observed angle series (``observed_path``, CSV with
+pi/8; docs/science.md §3) -- or loads a user's observed angle series (``observed_path``, CSV with
 ``time,theta`` or NPZ) -- infers the posterior over G with :func:`goalbayes.models.goal
 .infer_goal`, prints and writes a summary table, saves the InferenceData as NetCDF
 (``posterior.nc``) and a plot of the posterior with theta_min marked
@@ -40,7 +40,7 @@ DESCRIPTION = "Posterior over the goal G of a goal-failed (or a user's observed)
 
 @dataclasses.dataclass(frozen=True)
 class Config(ExperimentConfig):
-    """Settings of the goal-posterior job (DESIGN 3, 4.3; models/goal.py)."""
+    """Settings of the goal-posterior job (docs/science.md §3, §4.3; models/goal.py)."""
 
     theta_min: float = math.pi / 8
     demo_goal: float = 0.0

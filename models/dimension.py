@@ -1,4 +1,4 @@
-"""Pyro form of the Weibull-gamma dimension mixture (DESIGN 4.1).
+"""Pyro form of the Weibull-gamma dimension mixture (docs/science.md §4.1).
 
 The same generative model as :class:`goalbayes.dimension.WeibullGammaMixture`, written as
 a Pyro program over the *scaled* K-NN distance vectors (``(N, K)``, as returned by

@@ -1,10 +1,11 @@
-"""Pyro programs for goal inference, and :func:`infer_goal` (DESIGN 1, 4.3).
+"""Pyro programs for goal inference, and :func:`infer_goal` (docs/design.md §1).
 
-Generative story (model direction of DESIGN 4.3). An actor with goal ``G`` (and, optionally
-latent, an imitator's hypothetical body: ``theta_min``, ``mass``, ``length``) produces a
-movement. The observer cuts the demonstration into its swings (bottom passage to bottom
-passage) and treats each swing's transition counts ``H_n`` (``M x M``, symbols of the
-Weibull-gamma mixture fitted on the demonstration) as one independent observation::
+Generative story (model direction of docs/science.md §4.3). An actor with goal ``G``
+(and, optionally latent, an imitator's hypothetical body: ``theta_min``, ``mass``,
+``length``) produces a movement. The observer cuts the demonstration into its swings
+(bottom passage to bottom passage) and treats each swing's transition counts ``H_n``
+(``M x M``, symbols of the Weibull-gamma mixture fitted on the demonstration) as one
+independent observation::
 
     G          ~ prior_G                          default Uniform(0, 0.9) / uniform grid
     [theta_min ~ prior_theta_min, mass ~ ..., length ~ ...]        optional latent axes

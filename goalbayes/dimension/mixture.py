@@ -1,4 +1,4 @@
-"""Weibull-gamma pointwise-dimension estimator (DESIGN 4.1; Hidaka & Kashyap 2013, reconstructed).
+"""Weibull-gamma pointwise-dimension estimator (docs/science.md §4.1; Hidaka & Kashyap 2013).
 
 Model
 -----

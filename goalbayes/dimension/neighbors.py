@@ -1,4 +1,4 @@
-"""K-nearest-neighbour distances of point sets against reference sets (DESIGN 4.1).
+"""K-nearest-neighbour distances of point sets against reference sets (docs/science.md §4.1).
 
 The pointwise-dimension estimator (:mod:`goalbayes.dimension.mixture`) needs, for every point ``x``
 of a trajectory, the sorted distances ``r_1 <= ... <= r_K`` from ``x`` to its K nearest

@@ -1,4 +1,4 @@
-"""Inference engines that take any Pyro model; the posterior object (DESIGN 1-2).
+"""Inference engines that take any Pyro model; the posterior object (docs/design.md §1-2).
 
 Engines (each returns a :class:`GoalPosterior`, a weighted set of atoms over the latent
 sites, with the per-observation log-likelihood of every atom):

@@ -1,6 +1,6 @@
 """Batched torch simulator of the controlled single-link pendulum (paper sections 2.3-2.5).
 
-Conventions (DESIGN section 3):
+Conventions (docs/science.md §3):
 
 * The angle ``theta`` is 0 at the top and ``pi`` at the bottom; ``omega`` is its time
   derivative. The equation of motion is ``m l^2 theta'' - m g l sin(theta) = f + eps``.

@@ -1,4 +1,4 @@
-"""The DoF-dynamics likelihood of a goal hypothesis (paper 4.2; DESIGN 4.2-4.3).
+"""The DoF-dynamics likelihood of a goal hypothesis (paper 4.2; docs/science.md §4.2-4.3).
 
 Pipeline, fitted once on the demonstration:
 
@@ -12,7 +12,7 @@ Pipeline, fitted once on the demonstration:
    abstracts away the imitator's own body; the mixture's scale convention normalises
    lengths, see :mod:`goalbayes.dimension.mixture`); its transitions are counted (``H``).
 
-Two directions (DESIGN 4.3):
+Two directions (docs/science.md §4.3):
 
 * **mimic** (the paper's): ``log L = log Multinomial(H | sum H, Q)`` per candidate trial,
   normalised per transition by default (eq. 4.4) -> :meth:`DoFLikelihood.log_likelihood`;
@@ -143,7 +143,7 @@ class DoFLikelihood:
             demonstration: The observed movement(s); several movements (trials, swings)
                 are embedded separately and pooled into one reference set.
             embedding_lags: Lags ``k`` of the delay embedding (the paper's 20).
-            n_neighbors: K of the K-NN distances (10 by default; see DESIGN 4.1).
+            n_neighbors: K of the K-NN distances (10 by default; see docs/science.md §4.1).
             n_components: ``"aic"`` or a fixed number of mixture components.
             max_components: Largest M tried by AIC.
             pseudocount: Dirichlet pseudocount (> 0).

@@ -138,7 +138,7 @@ def markov_log_likelihood(counts: Any, conditional: Any, *, normalized: bool = F
     """Log-probability of observed transitions under a Markov chain: ``sum H_ij log P_ij``.
 
     This is the log-likelihood of a symbol sequence given its first symbol (the model
-    direction of DESIGN 4.3), as a function of the counts alone.
+    direction of docs/science.md §4.3), as a function of the counts alone.
 
     Args:
         counts: ``(..., k, k)`` observed transition counts.

@@ -19,7 +19,7 @@ from goalbayes.workflow.runs import atomic_write_text
 
 __all__ = ["PAPER", "build_report", "paper_experiments", "write_report"]
 
-#: What the paper reports (DESIGN 5), per experiment.
+#: What the paper reports (docs/science.md §5), per experiment.
 PAPER: dict[str, str] = {
     "fig04_demonstrations": "goal-failed demonstrator keeps hitting the bound; goal-achieved "
     "swings up to theta_min",
