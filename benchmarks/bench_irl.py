@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from goalbayes.irl import maxent as irl
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+import goalbayes.irl as irl
+from goalbayes.sim import EnergyController, Pendulum, simulate
 
 BUDGET_S = 20.0
 

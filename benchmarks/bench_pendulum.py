@@ -15,7 +15,7 @@ import time
 import numpy as np
 import torch
 
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim import EnergyController, Pendulum, simulate
 
 
 def python_loop(theta0: float, goal: float, noise: np.ndarray, theta_min: float, dt: float):

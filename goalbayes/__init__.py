@@ -1,29 +1,41 @@
 """goalbayes: infer the goal behind an observed (possibly failed) action.
 
 Implements and extends Torii & Hidaka (2021), "Completion of the Infeasible Actions of
-Others: Goal Inference by Dynamical Invariant". The engine modules live here; Pyro models
-install as :mod:`goalbayes.models` and experiments as :mod:`goalbayes.experiments`.
+Others: Goal Inference by Dynamical Invariant". The engine lives in stage subpackages
+(:mod:`goalbayes.sim`, :mod:`goalbayes.dimension`, :mod:`goalbayes.symbols`,
+:mod:`goalbayes.inference`, :mod:`goalbayes.irl`) and the workflow layer in
+:mod:`goalbayes.workflow`; Pyro models install as :mod:`goalbayes.models` and experiments
+as :mod:`goalbayes.experiments` (docs/design.md §1).
+
+The names below load on first use, so that ``import goalbayes`` (and the command line's
+``--help``) does not import torch or Pyro.
 """
 
 __version__ = "0.1.0"
 
-from goalbayes.sim.pendulum import (  # noqa: E402
-    EnergyController,
-    Pendulum,
-    Trajectory,
-    ZeroController,
-    simulate,
-)
+#: Public name -> module it lives in.
+_LAZY = {
+    "EnergyController": "goalbayes.sim",
+    "Pendulum": "goalbayes.sim",
+    "Trajectory": "goalbayes.sim",
+    "ZeroController": "goalbayes.sim",
+    "simulate": "goalbayes.sim",
+    "infer_goal": "goalbayes.models.goal",
+}
 
 
 def __getattr__(name: str):
-    # The package face re-exports the default goal model's entry point lazily, so that
-    # ``import goalbayes`` stays light (no Pyro import) until inference is used.
-    if name == "infer_goal":
-        from goalbayes.models.goal import infer_goal
+    if name in _LAZY:
+        import importlib
 
-        return infer_goal
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'goalbayes' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = [

@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from goalbayes.sim.dynamics import energy
+
 __all__ = [
     "acceleration",
     "bottom_passages",
@@ -157,12 +159,15 @@ def spectral_peaks(
 def mechanical_energy(
     theta: Any, omega: Any, mass: float = 1.0, length: float = 1.0, gravity: float = 9.8
 ) -> np.ndarray:
-    """``E = 0.5 m l^2 omega^2 + m g l (cos theta - 1)`` (paper eq. 2.2), same shape as theta."""
+    """``E = 0.5 m l^2 omega^2 + m g l (cos theta - 1)`` (paper eq. 2.2), same shape as theta.
+
+    The numpy face of :func:`goalbayes.sim.energy` (the one energy of the package).
+    """
     th = _as_array(theta, "theta", 0)
     om = _as_array(omega, "omega", 0)
     if th.shape != om.shape:
         raise ValueError(f"theta {th.shape} and omega {om.shape} must have the same shape")
-    return 0.5 * mass * length**2 * om**2 + mass * gravity * length * (np.cos(th) - 1.0)
+    return energy(th, om, mass * gravity * length, mass * length * length)
 
 
 def bottom_passages(theta: Any) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Bayesian inverse reinforcement learning over a goal angle (the comparison model).
 
 A Boltzmann-rational demonstrator on the tile-coded pendulum MDP of
-:mod:`goalbayes.irl.maxent` (the barrier included in the dynamics), whose reward is one of a
+:mod:`goalbayes.irl.pendulum_mdp` (the barrier included in the dynamics), whose reward is one of a
 family parameterised by a goal angle ``G``::
 
     G            ~ Categorical(prior over the grid)           site "G"
@@ -52,14 +52,14 @@ import torch
 from pyro import poutine
 from pyro.infer import config_enumerate
 
-from goalbayes.irl.maxent import (
+from goalbayes.irl import (
     TabularMDP,
     TileCoding,
     boltzmann_log_policy,
     demonstration_mdp,
     observed_state_actions,
 )
-from goalbayes.sim.pendulum import Trajectory
+from goalbayes.sim import Trajectory
 
 __all__ = [
     "DEFAULT_ACTION_PRIOR",

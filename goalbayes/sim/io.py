@@ -1,13 +1,28 @@
-"""Loading a user's observed angle series as a demonstration.
+"""Loading a user's observed angle series as a demonstration (``goalbayes infer FILE``).
 
-Formats: CSV with a header naming the columns ``time`` and ``theta`` (other columns are
-ignored), or NPZ with arrays ``time`` and ``theta``. ``theta`` is the angle in radians
-(0 = top, pi = bottom), wrapped or unwrapped (it is unwrapped here); ``time`` in seconds,
-strictly increasing and uniformly sampled (the step is estimated as the median
-difference; a relative spread above 1% is rejected).
+Units: ``theta`` in **radians** (0 = top, pi = bottom), ``time`` in **seconds**.
 
-Every problem raises :class:`ValueError` with a one-line message (no traceback text), which
-the CLI prints with exit code 2.
+Formats:
+
+* CSV (UTF-8, with or without a byte-order mark) with a header naming the columns
+  ``time`` and ``theta`` (other columns are ignored);
+* NPZ with 1-D arrays ``time`` and ``theta``;
+* an NPZ written by :meth:`goalbayes.sim.Trajectory.save`: one trial is read (pass
+  ``trial=N`` when the file holds several).
+
+``theta`` may be wrapped or unwrapped (it is unwrapped here); ``time`` must be strictly
+increasing and uniformly sampled (the step is estimated as the median difference; a
+relative spread above 1% is rejected).
+
+The series must be one the observed body can have produced, since the candidates are
+simulated at its sampling interval (docs/science.md §3). Refused, each with a one-line
+message: an interval too coarse for the body (e.g. times in milliseconds, or 10-Hz data
+the simulator cannot integrate), an interval so fine that the candidate simulations would
+not fit in memory, angles that look like degrees or are absurdly large, and angular speeds
+or accelerations far beyond what the pendulum can reach.
+
+Every problem raises :class:`ValueError` with a one-line message naming the file (no
+traceback text), which the CLI prints with exit code 2.
 """
 
 from __future__ import annotations
@@ -15,64 +30,116 @@ from __future__ import annotations
 import csv
 import math
 import os
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from goalbayes.sim.pendulum import EnergyController, Pendulum, Trajectory
+from goalbayes.sim.body import EnergyController, Pendulum
+from goalbayes.sim.simulator import BYTES_PER_SAMPLE, check_step_size
+from goalbayes.sim.trajectory import Trajectory, _one_line, one_trial, read_npz
 
-__all__ = ["MIN_SAMPLES", "as_demonstration", "load_series"]
+__all__ = [
+    "MIN_SAMPLES",
+    "as_demonstration",
+    "check_plausible",
+    "load_series",
+]
 
 #: The shortest series accepted (about two swings at dt = 0.01 s, and enough for a
 #: 10-lag embedding with 10 neighbours).
 MIN_SAMPLES = 200
+#: ``dt * sqrt(g / l)`` below this is refused: more than ~60000 samples per small swing,
+#: and the candidates simulated at that step would need gigabytes per trial-minute.
+MIN_BODY_STEP = 1e-4
+#: Angles beyond this many radians in absolute value are refused as absurd.
+MAX_ABS_ANGLE = 1e4
+#: A series whose angles span more than this many radians (about 16 turns) or exceed it in
+#: absolute value is taken for degrees: a pendulum held below its barrier cannot turn over.
+DEGREES_RANGE = 100.0
+#: The 99th percentile of ``|omega|`` may be at most this many times ``sqrt(4 g / l)``,
+#: the speed at the bottom of a swing from rest on top.
+SPEED_FACTOR = 3.0
+#: The 99th percentile of ``|theta''|`` may be at most this many times
+#: ``g / l + 4 sqrt(4 g / l) g / l + 4 noise_std / (m l^2)`` (gravity, the energy
+#: controller at gain 1, and the noise), which covers every body-made acceleration.
+ACCEL_FACTOR = 10.0
+#: The candidate simulation used to state what a too-fine interval would cost.
+_CANDIDATE_EXAMPLE = (100, 60.0)  # trials, seconds
 
 
-def load_series(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """Read and validate ``(time, theta)`` from a CSV or NPZ file.
+def load_series(
+    path: str | os.PathLike,
+    *,
+    trial: int | None = None,
+    body: Pendulum | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Read and validate ``(time, theta)`` (seconds, radians) from a CSV or NPZ file.
+
+    Args:
+        path: The file (``.csv``, ``.txt`` or ``.npz``).
+        trial: For an NPZ holding several trials (a :meth:`Trajectory.save` file of a
+            multi-trial or batched run, or a 2-D ``theta``), the trial to read (flat
+            index); required then, refused as ambiguous otherwise.
+        body: The body the series is checked against (:func:`check_plausible`); default
+            the paper's pendulum ``Pendulum()`` (m = 1 kg, l = 1 m, g = 9.8, noise 1).
 
     Returns:
         ``time (T,)`` and unwrapped ``theta (T,)``, float64.
 
     Raises:
-        ValueError: file missing/unreadable/malformed, missing columns, NaN/inf,
-            non-monotonic or non-uniform time, fewer than :data:`MIN_SAMPLES` samples.
+        ValueError: file missing, a directory, unreadable or malformed; missing columns;
+            NaN/inf; non-monotonic or non-uniform time; fewer than :data:`MIN_SAMPLES`
+            samples; several trials without ``trial``; a series the body cannot have
+            produced (see :func:`check_plausible`).
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: is a directory, not a data file")
     if not path.is_file():
         raise ValueError(f"{path}: no such file")
     suffix = path.suffix.lower()
     if suffix == ".npz":
-        time, theta = _read_npz(path)
+        time, theta = _read_npz(path, trial)
     elif suffix in (".csv", ".txt"):
+        if trial not in (None, 0):
+            raise ValueError(f"{path}: a CSV holds one series; trial={trial!r} does not apply")
         time, theta = _read_csv(path)
     else:
         raise ValueError(f"{path}: unsupported format {suffix or '(none)'}; use .csv or .npz")
-    return _validate(path, time, theta)
+    time, theta = _validate(path, time, theta)
+    check_plausible(time, theta, body=Pendulum() if body is None else body, name=str(path))
+    return time, np.unwrap(theta)
 
 
-def _read_npz(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in ("time", "theta") if k not in data.files]
-            if missing:
-                raise ValueError(
-                    f"{path}: missing array(s) {', '.join(missing)} (need time, theta)"
-                )
-            return np.asarray(data["time"]), np.asarray(data["theta"])
-    except ValueError as exc:
-        if str(exc).startswith(str(path)):
-            raise
-        raise ValueError(f"{path}: not a valid NPZ file ({_one_line(exc)})") from None
-    except (OSError, zipfile.BadZipFile, EOFError) as exc:
-        raise ValueError(f"{path}: not a valid NPZ file ({_one_line(exc)})") from None
+def _read_npz(path: Path, trial: int | None) -> tuple[np.ndarray, np.ndarray]:
+    arrays = read_npz(path, ("time", "theta"), what="series file (arrays time, theta)")
+    with np.load(path, allow_pickle=False) as data:
+        is_trajectory = {"header", "omega", "clamped"} <= set(data.files)
+    if is_trajectory:
+        traj = one_trial(Trajectory.load(path), trial, what=f"{path}")
+        return traj.time.numpy(), traj.theta[0].numpy()
+    time, theta = arrays["time"], arrays["theta"]
+    if np.ndim(theta) == 2 and np.ndim(time) == 1:
+        rows = theta.shape[0]
+        if trial is None and rows != 1:
+            raise ValueError(
+                f"{path}: theta holds {rows} series (shape {theta.shape}); pass trial=N "
+                f"(0 <= N < {rows}) to read one"
+            )
+        k = 0 if trial is None else int(trial)
+        if isinstance(trial, bool) or not 0 <= k < rows:
+            raise ValueError(f"{path}: trial must be in [0, {rows}), got {trial!r}")
+        return time, theta[k]
+    if trial not in (None, 0):
+        raise ValueError(f"{path}: the file holds one series; trial={trial!r} does not apply")
+    return time, theta
 
 
 def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    line_no = 1
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
             reader = csv.reader(fh)
             header = next(reader, None)
             if header is None:
@@ -80,8 +147,9 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
             names = [h.strip().lower() for h in header]
             missing = [k for k in ("time", "theta") if k not in names]
             if missing:
+                shown = _one_line(ValueError(repr(header)))[:80]
                 raise ValueError(
-                    f"{path}: header must name the columns time and theta, got {header!r}"
+                    f"{path}: header must name the columns time and theta, got {shown}"
                 )
             it, ith = names.index("time"), names.index("theta")
             time, theta = [], []
@@ -95,8 +163,16 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
                     raise ValueError(
                         f"{path}: line {line_no}: cannot read time and theta"
                     ) from None
+    except csv.Error as exc:
+        limit = csv.field_size_limit()
+        if "field larger than field limit" in str(exc):
+            raise ValueError(
+                f"{path}: line {line_no + 1}: a field longer than {limit} characters; "
+                "not a CSV of numbers"
+            ) from None
+        raise ValueError(f"{path}: line {line_no + 1}: malformed CSV ({_one_line(exc)})") from None
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text CSV file") from None
+        raise ValueError(f"{path}: not a UTF-8 text CSV file") from None
     except OSError as exc:
         raise ValueError(f"{path}: cannot read ({_one_line(exc)})") from None
     return np.asarray(time, dtype=np.float64), np.asarray(theta, dtype=np.float64)
@@ -117,14 +193,94 @@ def _validate(path: Path, time: np.ndarray, theta: np.ndarray) -> tuple[np.ndarr
         raise ValueError(f"{path}: {bad} NaN or infinite value(s)")
     if time.size < MIN_SAMPLES:
         raise ValueError(f"{path}: series too short ({time.size} samples; need >= {MIN_SAMPLES})")
-    steps = np.diff(time)
+    with np.errstate(over="ignore", invalid="ignore"):
+        steps = np.diff(time)
+    if not np.isfinite(steps).all():
+        raise ValueError(f"{path}: time values too large to difference (seconds expected)")
     if np.any(steps <= 0):
         i = int(np.flatnonzero(steps <= 0)[0])
         raise ValueError(f"{path}: time is not strictly increasing (at sample {i + 1})")
     dt = float(np.median(steps))
     if np.max(np.abs(steps - dt)) > 0.01 * dt:
         raise ValueError(f"{path}: time is not uniformly sampled (step varies beyond 1%)")
-    return time, np.unwrap(theta)
+    return time, theta
+
+
+def check_plausible(
+    time: np.ndarray, theta: np.ndarray, *, body: Pendulum, name: str = "series"
+) -> None:
+    """Refuse a series (seconds, radians) that ``body`` cannot have produced.
+
+    Checks, in order: angles absurdly large (> :data:`MAX_ABS_ANGLE` rad); angles that look
+    like degrees (a span or magnitude beyond :data:`DEGREES_RANGE` rad); the sampling
+    interval against the body's time scale ``sqrt(l / g)`` (too coarse: times in ms, or an
+    interval the simulator cannot integrate, :func:`~goalbayes.sim.check_step_size`; too
+    fine: below :data:`MIN_BODY_STEP` of it, where the candidate simulations would not fit
+    in memory); angular speeds and accelerations (99th percentiles of the finite
+    differences of the unwrapped angle) far beyond what the pendulum can reach
+    (:data:`SPEED_FACTOR`, :data:`ACCEL_FACTOR`).
+
+    Args:
+        time, theta: ``(T,)`` validated series (``theta`` wrapped or not).
+        body: The observed body (a scalar :class:`Pendulum`).
+        name: How the series is named in messages (the file).
+
+    Raises:
+        ValueError: one line naming the problem and the unit expected.
+    """
+    th = np.asarray(theta, dtype=np.float64)
+    top = float(np.max(np.abs(th)))
+    if top > MAX_ABS_ANGLE:
+        raise ValueError(
+            f"{name}: angles up to {top:.3g} are not physical; theta must be in radians"
+        )
+    span = float(np.ptp(th))
+    if span > DEGREES_RANGE or top > DEGREES_RANGE:
+        raise ValueError(
+            f"{name}: theta spans {th.min():.4g} to {th.max():.4g}, which looks like degrees; "
+            "theta must be in radians (multiply degrees by pi/180)"
+        )
+    if body.batch_size is not None:
+        raise ValueError("body must be a scalar Pendulum")
+    g, l_ = float(body.gravity), float(body.length)
+    ml2 = float(body.mass) * l_ * l_
+    dt = float(np.median(np.diff(np.asarray(time, dtype=np.float64))))
+    rate = math.sqrt(g / l_) if g > 0 else 0.0
+    if rate > 0 and dt * rate < MIN_BODY_STEP:
+        minimum = MIN_BODY_STEP / rate
+        trials, seconds = _CANDIDATE_EXAMPLE
+        need = BYTES_PER_SAMPLE * trials * seconds / dt
+        raise ValueError(
+            f"{name}: sampling interval {dt:.3g} s is implausibly fine for the body (time "
+            f"scale sqrt(l/g) = {1 / rate:.3g} s): simulating {trials} candidate trials of "
+            f"{seconds:g} s at this step would need {need / 2**30:.3g} GiB; resample to "
+            f"dt >= {minimum:.3g} s"
+        )
+    try:
+        check_step_size(body, EnergyController(0.0), dt)
+    except ValueError as exc:
+        hint = " (are the times in milliseconds? time must be in seconds)" if dt >= 1.0 else ""
+        raise ValueError(
+            f"{name}: sampling interval {dt:.3g} s is too coarse to simulate this body{hint}: "
+            f"{exc}"
+        ) from None
+    wrapped_speed = math.sqrt(4.0 * g / l_) if g > 0 else 1.0
+    unwrapped = np.unwrap(th)
+    speed = float(np.percentile(np.abs(np.diff(unwrapped)) / dt, 99))
+    if speed > SPEED_FACTOR * wrapped_speed:
+        raise ValueError(
+            f"{name}: angular speeds up to {speed:.3g} rad/s (99th percentile), far beyond what "
+            f"this pendulum reaches (about {wrapped_speed:.3g} rad/s); check that theta is in "
+            "radians and time in seconds"
+        )
+    accel_bound = g / l_ + 4.0 * wrapped_speed * g / l_ + 4.0 * float(body.noise_std) / ml2
+    accel = float(np.percentile(np.abs(np.diff(unwrapped, n=2)) / dt**2, 99))
+    if accel > ACCEL_FACTOR * accel_bound:
+        raise ValueError(
+            f"{name}: angular accelerations up to {accel:.3g} rad/s^2 (99th percentile), far "
+            f"beyond what this pendulum produces (about {accel_bound:.3g} rad/s^2); the series "
+            "is too noisy or not a pendulum's angle"
+        )
 
 
 def as_demonstration(
@@ -138,20 +294,30 @@ def as_demonstration(
 ) -> Trajectory:
     """Wrap an observed series as a one-trial :class:`Trajectory` usable as a demonstration.
 
+    A :class:`Trajectory` with several trials is made a demonstration by
+    :func:`goalbayes.sim.one_trial` instead (which refuses to guess the trial).
+
     Args:
-        time, theta: ``(T,)`` as returned by :func:`load_series`.
+        time, theta: ``(T,)`` seconds and radians, as returned by :func:`load_series`.
         theta_min, mass, length, noise_std: The observed body (the imitator's default
-            body in the same-pendulum condition); the goal is unknown (recorded as NaN-free
+            body in the same-pendulum condition); the goal is unknown (recorded as
             placeholder 0 in ``controller``, never used by inference).
 
     Returns:
         A Trajectory with arrays ``(1, T)``; ``omega`` is the finite-difference velocity.
+
+    Raises:
+        ValueError: when the series is not one this body can have produced
+            (:func:`check_plausible`).
     """
     time = np.asarray(time, dtype=np.float64)
     theta = np.asarray(theta, dtype=np.float64)
+    body = Pendulum(mass=mass, length=length, theta_min=theta_min, noise_std=noise_std)
+    if time.ndim != 1 or time.shape != theta.shape or time.size < 3:
+        raise ValueError("time and theta must be 1-D arrays of the same length (>= 3)")
+    check_plausible(time, theta, body=body, name="demonstration")
     dt = float(np.median(np.diff(time)))
     omega = np.gradient(theta, dt)
-    body = Pendulum(mass=mass, length=length, theta_min=theta_min, noise_std=noise_std)
     return Trajectory(
         time=torch.as_tensor(time - time[0]),
         theta=torch.as_tensor(theta)[None],
@@ -162,7 +328,3 @@ def as_demonstration(
         dt=dt,
         meta={"source": "observed series", "goal_unknown": True},
     )
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__

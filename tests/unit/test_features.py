@@ -20,7 +20,7 @@ from goalbayes.features import (
     spectral_peaks,
     velocity,
 )
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim import EnergyController, Pendulum, simulate
 
 series = st.tuples(st.integers(1, 40), st.integers(1, 4)).flatmap(
     lambda s: st.tuples(

@@ -1,4 +1,4 @@
-"""Tests of the tile coding, the tabular MDPs and MaxEnt IRL (goalbayes.irl.maxent)."""
+"""Tests of the tile coding, the tabular MDPs and MaxEnt IRL (goalbayes.irl)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,9 @@ import scipy.sparse as sp
 import torch
 from scipy.special import logsumexp
 
-from goalbayes.irl import maxent as irl
-from goalbayes.sim.pendulum import EnergyController, Pendulum, ZeroController, simulate
+import goalbayes.irl as irl
+from goalbayes.sim import EnergyController, Pendulum, ZeroController, simulate
+from goalbayes.sim.dynamics import step, step_constants
 
 PI8 = math.pi / 8
 
@@ -181,27 +182,33 @@ def test_log_expect_exp_is_stable_and_exact():
     np.testing.assert_allclose(got2[:, 1], want - 5.0, rtol=1e-12)
 
 
-def test_constant_torque_step_matches_the_simulator():
-    # Zero torque, zero noise: our MDP step equals goalbayes.pendulum.simulate step by step
-    # (same equations, barrier clamp included) for states near and far from the bound.
+def test_constant_torque_step_is_the_simulators_step():
+    # The MDP steps with goalbayes.sim.dynamics.step, the function the eager simulator runs:
+    # zero torque and zero noise reproduce simulate() bit for bit, barrier clamp included,
+    # for states near and far from the bound.
     body = Pendulum(theta_min=PI8, noise_std=0.0)
     theta0 = torch.tensor([0.45, -0.45, 2.0, -3.0, 0.40, -0.41], dtype=torch.float64)
     omega0 = torch.tensor([-3.0, 3.0, 1.0, -6.0, -0.5, 0.2], dtype=torch.float64)
     steps = 40
     tr = simulate(
-        body, ZeroController(), duration=steps * 0.01, num_trials=6, initial_state=(theta0, omega0)
+        body,
+        ZeroController(),
+        duration=steps * 0.01,
+        num_trials=6,
+        initial_state=(theta0, omega0),
+        backend="eager",
     )
     assert tr.clamped.any()  # the test does exercise the barrier
+    args = step_constants(body, ZeroController()).step_args()
     th, om = theta0.clone(), omega0.clone()
     zero = torch.zeros(6, dtype=torch.float64)
     for t in range(1, steps):
-        th, om = irl._constant_torque_step(th, om, zero, 9.8, 1.0, PI8, 0.01)
-        torch.testing.assert_close(th, tr.theta[:, t], rtol=0, atol=1e-12)
-        torch.testing.assert_close(om, tr.omega[:, t], rtol=0, atol=1e-12)
+        th, om, _, _ = step(th, om, torch.cos(th), zero, *args, 0.01)
+        assert torch.equal(th[0], tr.theta[:, t]) and torch.equal(om[0], tr.omega[:, t])
     # a torque tau adds dt * tau / (m l^2) to omega (away from the bound)
     one = torch.ones(1, dtype=torch.float64)
-    _, om1 = irl._constant_torque_step(2.0 * one, one, 1.5 * one, 9.8, 1.0, PI8, 0.01)
-    _, om0 = irl._constant_torque_step(2.0 * one, one, 0.0 * one, 9.8, 1.0, PI8, 0.01)
+    _, om1, _, _ = step(2.0 * one, one, torch.cos(2.0 * one), 1.5 * one, *args, 0.01)
+    _, om0, _, _ = step(2.0 * one, one, torch.cos(2.0 * one), 0.0 * one, *args, 0.01)
     assert float(om1 - om0) == pytest.approx(0.015, abs=1e-12)
 
 
@@ -402,7 +409,7 @@ def test_maxent_irl_rejects_bad_input():
 def goal_failed_demo():
     """The goal-failed demonstrator (G = 0, theta_min = pi/8), 60 s, first 10 s dropped."""
     body = Pendulum(theta_min=PI8)
-    return simulate(body, EnergyController(0.0), duration=60.0, seed=1).drop(10.0)
+    return simulate(body, EnergyController(0.0), duration=60.0, seed=1, backend="eager").drop(10.0)
 
 
 def test_fit_maxent_irl_rejects_bad_input(goal_failed_demo):
@@ -441,6 +448,26 @@ def test_unregularised_fit_of_a_pendulum_stays_finite(goal_failed_demo):
     assert res.expected_frequency.sum() == pytest.approx(1.0)
 
 
+def test_fig13_on_32_tiles_highest_reward_at_the_bounds(goal_failed_demo):
+    # The Fig. 13 claim on a 32 x 32 grid (16 start states per tile), the default-suite
+    # version of the full-size test below. Measured over demonstration seeds 0-3: the
+    # argmax is always the tile (pi/8, 3 pi/16] x (-1.57, -1.18], just outside the bound and
+    # heading for it; Spearman rho 0.81-0.85; the goal tile keeps 0, ranked 88-94 of 1024.
+    from scipy.stats import spearmanr
+
+    res = irl.fit_maxent_irl(goal_failed_demo, tiles=(32, 32), samples_per_tile=16)
+    assert res.reward.shape == (32, 32) and res.converged
+    best = res.argmax()
+    wa = 2 * math.pi / 32
+    assert PI8 < abs(best["angle"]) < PI8 + wa
+    assert abs(best["velocity"]) <= 2.0 and best["angle"] * best["velocity"] < 0
+    visited = res.empirical_frequency > 0
+    assert spearmanr(res.empirical_frequency[visited], res.reward[visited]).correlation > 0.75
+    goal = res.rank_of(0.0, 0.0)
+    assert goal["reward"] == 0.0 and goal["rank"] > 50
+
+
+@pytest.mark.slow
 def test_fig13_highest_reward_at_the_bounds(goal_failed_demo):
     # Paper Fig. 13 on one 50-s goal-failed demonstration (seed 1), default settings.
     # Measured over demonstration seeds 0-7: the argmax is always a tile touching the

@@ -10,9 +10,9 @@ import pytest
 import torch
 from pyro import poutine
 
-from goalbayes.irl import maxent as irl
+import goalbayes.irl as irl
 from goalbayes.models import irl as birl
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim import EnergyController, Pendulum, simulate
 
 PI8 = math.pi / 8
 

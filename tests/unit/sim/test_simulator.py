@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from goalbayes.sim.pendulum import (
+from goalbayes.sim import (
     EnergyController,
     Pendulum,
     Trajectory,
@@ -273,15 +273,17 @@ def test_numba_backend_matches_eager():
     # 2e-13 over 60 s), with identical collision steps.
     body = Pendulum(theta_min=PI8, mass=torch.tensor([1.0, 4.0, 1.0, 1.0]))
     ctrl = EnergyController(torch.tensor([0.0, 0.3, 0.39, 0.9]))
-    a = simulate(body, ctrl, duration=20.0, num_trials=3, seed=1)
+    a = simulate(body, ctrl, duration=20.0, num_trials=3, seed=1, backend="eager")
     b = simulate(body, ctrl, duration=20.0, num_trials=3, seed=1, backend="numba")
     assert torch.allclose(a.theta, b.theta, atol=1e-9, rtol=0)
     assert torch.allclose(a.omega, b.omega, atol=1e-8, rtol=0)
     assert torch.equal(a.clamped, b.clamped)
     c = simulate(Pendulum(), ZeroController(), duration=2.0, num_trials=2, backend="numba")
-    assert torch.allclose(
-        c.theta, simulate(Pendulum(), ZeroController(), duration=2.0, num_trials=2).theta, atol=1e-9
-    )
+    ref = simulate(Pendulum(), ZeroController(), duration=2.0, num_trials=2, backend="eager")
+    assert torch.allclose(c.theta, ref.theta, atol=1e-9)
+    # the default backend is the fast one every production caller uses
+    d = simulate(Pendulum(), ZeroController(), duration=2.0, num_trials=2)
+    assert torch.equal(d.theta, c.theta)
 
 
 @pytest.mark.slow
@@ -291,7 +293,7 @@ def test_compiled_backend_matches_eager():
     # collision because of the chaotic clamping, so 2 s is compared at 1e-9.
     body = Pendulum(theta_min=PI8)
     ctrl = EnergyController(torch.linspace(0, 0.9, 4))
-    a = simulate(body, ctrl, duration=2.0, num_trials=3, seed=1)
+    a = simulate(body, ctrl, duration=2.0, num_trials=3, seed=1, backend="eager")
     b = simulate(body, ctrl, duration=2.0, num_trials=3, seed=1, backend="compiled")
     assert torch.allclose(a.theta, b.theta, atol=1e-9)
 

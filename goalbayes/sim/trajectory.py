@@ -1,0 +1,376 @@
+"""Simulated (or observed) states of a pendulum, and their ``.npz`` file (no pickle).
+
+A :class:`Trajectory` holds the angle, velocity and clamp flags of every trial of one call
+to :func:`goalbayes.sim.simulate` together with the body and controller that produced
+them. Units: seconds and radians.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import zipfile
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from goalbayes.sim.body import DTYPE, Controller, EnergyController, Param, Pendulum
+from goalbayes.sim.dynamics import energy, wrap_angle
+
+__all__ = ["Trajectory", "one_trial", "read_npz"]
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Simulated states of one call to :func:`~goalbayes.sim.simulate`.
+
+    Shapes: ``batch = (B, num_trials)`` for a batched call and ``(num_trials,)`` otherwise;
+    ``steps`` samples in time.
+
+    Attributes:
+        time: ``(steps,)`` sample times (s).
+        theta: ``(*batch, steps)`` unwrapped angle (rad).
+        omega: ``(*batch, steps)`` angular velocity (rad/s).
+        clamped: ``(*batch, steps)`` True where the sample was clamped at a bound.
+        body: The :class:`Pendulum` simulated.
+        controller: The :class:`Controller` used.
+        dt: Time step (s).
+        meta: Provenance (seed, first trial, duration, source).
+    """
+
+    time: torch.Tensor
+    theta: torch.Tensor
+    omega: torch.Tensor
+    clamped: torch.Tensor
+    body: Pendulum
+    controller: Controller
+    dt: float
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    # -- shape ---------------------------------------------------------------
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """``(B, num_trials)`` or ``(num_trials,)``."""
+        return tuple(self.theta.shape[:-1])
+
+    @property
+    def num_steps(self) -> int:
+        """Number of samples in time."""
+        return int(self.theta.shape[-1])
+
+    @property
+    def num_trials(self) -> int:
+        """Trials per grid point (the last batch axis)."""
+        return int(self.theta.shape[-2])
+
+    @property
+    def batched(self) -> bool:
+        """True for a ``(B, num_trials, steps)`` grid of trajectories."""
+        return self.theta.ndim == 3
+
+    def _bcast(self, value: Param) -> torch.Tensor:
+        """A body parameter shaped to broadcast against ``theta``."""
+        t = torch.as_tensor(value, dtype=DTYPE)
+        if t.ndim == 0:
+            return t
+        return t.reshape(-1, *([1] * (self.theta.ndim - 1)))
+
+    # -- derived -------------------------------------------------------------
+    @property
+    def hits(self) -> torch.Tensor:
+        """``(*batch,)`` number of barrier collisions (a clamp not preceded by one)."""
+        c = self.clamped
+        prev = torch.cat([torch.zeros_like(c[..., :1]), c[..., :-1]], dim=-1)
+        return (c & ~prev).sum(-1)
+
+    @property
+    def wrapped_theta(self) -> torch.Tensor:
+        """Angle wrapped to ``[-pi, pi)``, same shape as ``theta``."""
+        return wrap_angle(self.theta)
+
+    def positions(self) -> torch.Tensor:
+        """``(*batch, steps, 2)`` Cartesian position of the mass ``l (sin theta, cos theta)``."""
+        l_ = self._bcast(self.body.length)
+        return torch.stack([l_ * torch.sin(self.theta), l_ * torch.cos(self.theta)], dim=-1)
+
+    @property
+    def torque(self) -> torch.Tensor:
+        """``(*batch, steps)`` control torque ``f(theta_t, omega_t)`` applied from sample t to
+        t + 1 (torque noise excluded); derived from the states, not stored."""
+        ctrl = self.controller
+        if not isinstance(ctrl, EnergyController):
+            return torch.zeros_like(self.theta)
+        m, l_, g = (self._bcast(v) for v in (self.body.mass, self.body.length, self.body.gravity))
+        target = m * g * l_ * (torch.cos(self._bcast(ctrl.goal)) - 1.0)
+        return self._bcast(ctrl.gain) * (target - self.energy()) * self.omega
+
+    def energy(self) -> torch.Tensor:
+        """``(*batch, steps)`` mechanical energy (paper eq. 2.2)."""
+        m, l_, g = (self._bcast(v) for v in (self.body.mass, self.body.length, self.body.gravity))
+        return energy(self.theta, self.omega, m * g * l_, m * l_ * l_)
+
+    def drop(self, seconds: float) -> Trajectory:
+        """The trajectory without its first ``seconds`` (samples with ``time >= seconds``)."""
+        seconds = float(seconds)
+        if not math.isfinite(seconds) or seconds < 0:
+            raise ValueError(f"seconds must be finite and >= 0, got {seconds}")
+        start = int(round(seconds / self.dt))
+        if start >= self.num_steps:
+            raise ValueError(
+                f"seconds={seconds} drops every sample of a {self.num_steps * self.dt:g}-s run"
+            )
+        return self.select(slice(start, None))
+
+    def select(self, index: slice) -> Trajectory:
+        """Slice the time axis."""
+        return Trajectory(
+            time=self.time[index],
+            theta=self.theta[..., index],
+            omega=self.omega[..., index],
+            clamped=self.clamped[..., index],
+            body=self.body,
+            controller=self.controller,
+            dt=self.dt,
+            meta=dict(self.meta),
+        )
+
+    def trial(self, *index: int) -> Trajectory:
+        """One trial (or one grid row) as an unbatched trajectory with a single trial.
+
+        ``traj.trial(j)`` for an unbatched run, ``traj.trial(b, j)`` for a batched one.
+        The body and controller parameters are reduced to grid point ``b``.
+        """
+        if len(index) != len(self.batch_shape):
+            raise ValueError(f"index needs {len(self.batch_shape)} integers, got {index}")
+        for i, (k, n) in enumerate(zip(index, self.batch_shape, strict=True)):
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not -n <= k < n:
+                raise ValueError(f"trial index {i} must be an integer in [0, {n}), got {k!r}")
+        body, controller = self.body, self.controller
+        if self.batched:
+            b = index[0]
+            body = body.pick(b)
+            controller = controller.pick(b)
+        sl = (*index, slice(None))
+        return Trajectory(
+            time=self.time,
+            theta=self.theta[sl][None],
+            omega=self.omega[sl][None],
+            clamped=self.clamped[sl][None],
+            body=body,
+            controller=controller,
+            dt=self.dt,
+            meta=dict(self.meta),
+        )
+
+    # -- I/O -----------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write an ``.npz`` file (no pickle) atomically; returns the path.
+
+        Arrays ``time``, ``theta``, ``omega``, ``clamped`` and a JSON ``header`` with the
+        body, the controller, ``dt`` and ``meta``.
+        """
+        path = Path(path)
+        header = json.dumps(
+            {
+                "body": self.body.to_dict(),
+                "controller": self.controller.to_dict(),
+                "dt": self.dt,
+                "meta": self.meta,
+            }
+        )
+        arrays = {
+            "time": self.time.numpy(),
+            "theta": self.theta.numpy(),
+            "omega": self.omega.numpy(),
+            "clamped": self.clamped.numpy(),
+            "header": np.array(header),
+        }
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Trajectory:
+        """Read a file written by :meth:`save`.
+
+        Raises:
+            ValueError: naming the file and the problem, when it is missing, a directory,
+                not an NPZ archive, truncated, lacks an array or the header, has a header
+                that is not valid JSON or describes an invalid body, or holds arrays whose
+                shapes disagree, non-finite states, or a ``dt`` that is not > 0.
+        """
+        path = Path(path)
+        arrays = read_npz(path, _ARRAYS + ("header",), what="trajectory file")
+        header_text = str(arrays.pop("header"))
+        try:
+            header = json.loads(header_text)
+            body = Pendulum.from_dict(header["body"])
+            controller = Controller.from_dict(header["controller"])
+            dt = float(header["dt"])
+            meta = header.get("meta", {})
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: header is not valid JSON ({_one_line(exc)})") from None
+        except (KeyError, TypeError, AttributeError, ValueError) as exc:
+            raise ValueError(f"{path}: invalid header ({_one_line(exc)})") from None
+        _check_arrays(path, arrays, dt, body, controller, meta)
+        return cls(
+            time=torch.from_numpy(arrays["time"].astype(np.float64)),
+            theta=torch.from_numpy(arrays["theta"].astype(np.float64)),
+            omega=torch.from_numpy(arrays["omega"].astype(np.float64)),
+            clamped=torch.from_numpy(arrays["clamped"].astype(np.bool_)),
+            body=body,
+            controller=controller,
+            dt=dt,
+            meta=meta,
+        )
+
+
+_ARRAYS = ("time", "theta", "omega", "clamped")
+
+
+def _check_arrays(
+    path: Path,
+    arrays: dict[str, np.ndarray],
+    dt: float,
+    body: Pendulum,
+    controller: Controller,
+    meta: Any,
+) -> None:
+    """Refuse a trajectory file whose contents cannot be one :class:`Trajectory`."""
+    if not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"{path}: dt must be a finite number > 0, got {dt}")
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: invalid header (meta must be a mapping)")
+    for name in ("time", "theta", "omega"):
+        if arrays[name].dtype.kind not in "fiu":
+            raise ValueError(f"{path}: {name} must be numeric, got dtype {arrays[name].dtype}")
+    if arrays["clamped"].dtype.kind != "b":
+        raise ValueError(f"{path}: clamped must be boolean, got dtype {arrays['clamped'].dtype}")
+    time, theta = arrays["time"], arrays["theta"]
+    if time.ndim != 1:
+        raise ValueError(f"{path}: time must be 1-D, got shape {time.shape}")
+    if theta.ndim not in (2, 3) or theta.shape[-1] != time.shape[0] or theta.shape[-1] < 1:
+        raise ValueError(
+            f"{path}: theta has shape {theta.shape}; expected (num_trials, {time.shape[0]}) "
+            f"or (B, num_trials, {time.shape[0]})"
+        )
+    for name in ("omega", "clamped"):
+        if arrays[name].shape != theta.shape:
+            raise ValueError(
+                f"{path}: {name} has shape {arrays[name].shape} but theta {theta.shape}"
+            )
+    for name in ("time", "theta", "omega"):
+        if not np.isfinite(arrays[name]).all():
+            raise ValueError(f"{path}: {name} contains NaN or inf")
+    if time.size > 1 and np.any(np.diff(time) <= 0):
+        raise ValueError(f"{path}: time is not strictly increasing")
+    sizes = {body.batch_size, controller.batch_size} - {None}
+    if theta.ndim == 3 and sizes - {theta.shape[0]}:
+        raise ValueError(
+            f"{path}: the header's batch length {sizes} does not match theta {theta.shape}"
+        )
+    if theta.ndim == 2 and sizes:
+        raise ValueError(f"{path}: a batched header for unbatched arrays {theta.shape}")
+
+
+def one_trial(
+    traj: Trajectory, trial: int | None = None, *, what: str = "trajectory"
+) -> Trajectory:
+    """One trial of a trajectory as an unbatched ``(1, steps)`` trajectory.
+
+    Use it wherever a single movement is expected (a demonstration): a trajectory with
+    several trials, or a batched grid, is refused unless ``trial`` names one explicitly,
+    because silently using row 0 (or pooling the rows) changes the result.
+
+    Args:
+        traj: A :class:`Trajectory`.
+        trial: Index of the trial (for a batched trajectory, the flat index
+            ``b * num_trials + j``); None accepts only a one-trial, unbatched trajectory.
+        what: How the trajectory is named in the error message.
+
+    Returns:
+        An unbatched :class:`Trajectory` with a single trial.
+
+    Raises:
+        ValueError: when ``traj`` is not a Trajectory, has several trials (or is batched)
+            and ``trial`` is None, or ``trial`` is out of range.
+    """
+    if not isinstance(traj, Trajectory):
+        raise ValueError(f"{what} must be a Trajectory, got {type(traj).__name__}")
+    count = int(np.prod(traj.batch_shape))
+    if trial is None:
+        if count == 1 and not traj.batched:
+            return traj
+        shape = "x".join(str(n) for n in traj.batch_shape)
+        raise ValueError(
+            f"{what} holds {count} trials (batch shape {shape}); pass trial=N (0 <= N < "
+            f"{count}) to use one of them"
+        )
+    if isinstance(trial, bool) or not isinstance(trial, (int, np.integer)):
+        raise ValueError(f"trial must be an integer, got {trial!r}")
+    if not 0 <= trial < count:
+        raise ValueError(f"trial must be in [0, {count}) for this {what}, got {trial}")
+    index = np.unravel_index(int(trial), traj.batch_shape)
+    return traj.trial(*(int(i) for i in index))
+
+
+def read_npz(path: Path, names: tuple[str, ...], *, what: str = "NPZ file") -> dict:
+    """The named arrays of an ``.npz`` archive, read without unpickling anything.
+
+    Args:
+        path: The file.
+        names: Arrays that must be present.
+        what: How the file is named in messages.
+
+    Returns:
+        ``{name: array}`` for ``names``.
+
+    Raises:
+        ValueError: one line naming the file, for a missing path, a directory, a ``.npy``
+            array or a text file instead of an archive, a truncated or corrupt archive, a
+            missing array, or an array stored as pickled objects.
+    """
+    if path.is_dir():
+        raise ValueError(f"{path}: is a directory, not a {what}")
+    if not path.is_file():
+        raise ValueError(f"{path}: no such file")
+    try:
+        data = np.load(path, allow_pickle=False)
+    except ValueError:  # numpy tried to unpickle: neither .npz nor .npy
+        raise ValueError(f"{path}: not an NPZ archive (text or other binary content)") from None
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path}: not a valid NPZ archive ({_one_line(exc)})") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise ValueError(f"{path}: a single .npy array, not an NPZ archive of named arrays")
+    try:
+        with data:
+            missing = [k for k in names if k not in data.files]
+            if missing:
+                raise ValueError(
+                    f"{path}: not a {what} (missing array(s) {', '.join(missing)}; "
+                    f"need {', '.join(names)})"
+                )
+            return {k: np.array(data[k]) for k in names}
+    except ValueError as exc:
+        if str(exc).startswith(str(path)):
+            raise
+        raise ValueError(f"{path}: unreadable array ({_one_line(exc)})") from None
+    except (OSError, EOFError, zipfile.BadZipFile, KeyError, zlib.error) as exc:
+        raise ValueError(f"{path}: truncated or corrupt NPZ archive ({_one_line(exc)})") from None
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
