@@ -24,8 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from goalbayes.dimension.mixture import WeibullGammaMixture
-from goalbayes.dimension.neighbors import knn_distances
+from goalbayes.dimension import WeibullGammaMixture, knn_distances
 from goalbayes.features import delay_embed
 from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
 

@@ -41,8 +41,8 @@ Densities:
 
 Decisions and scores: :func:`decision_weights` splits ties evenly between the tied
 classes (expected accuracy under a random tie-break; ties occur for discrete features
-such as the spectral peak); :func:`per_class_accuracy` and :func:`balanced_accuracy`
-score a set of test points per true class. *Window* (whole-action) classification,
+such as the spectral peak); :func:`per_class_accuracy` scores a set of test points per
+true class (its mean is the balanced accuracy). *Window* (whole-action) classification,
 beyond the paper: :func:`window_log_densities` sums the point log-densities of
 consecutive points of a test action (naive Bayes over points; the sum is overconfident
 because neighbouring points are correlated, but only its sign matters for the decision),
@@ -55,19 +55,22 @@ Shapes: a feature is ``(N, D)``; log-densities of ``N`` points under ``C`` class
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 from collections.abc import Mapping, Sequence
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator, DensityMixin, clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 from sklearn.utils import check_random_state
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_array, check_is_fitted
 
-from goalbayes.dimension.mixture import WeibullGammaMixture
+from goalbayes._validation import check_int, check_real
+from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.features import (
     acceleration,
     delay_embed,
@@ -82,13 +85,12 @@ __all__ = [
     "DensityClassifier",
     "GaussianMixtureAIC",
     "action_features",
-    "balanced_accuracy",
     "decision_weights",
     "dimension_classifier",
     "gmm_classifier",
+    "neighbor_average",
     "per_class_accuracy",
     "summarize",
-    "trajectory_features",
     "window_accuracy",
     "window_log_densities",
     "wrap_angle",
@@ -104,12 +106,6 @@ FEATURES: tuple[str, ...] = (
     "energy",
     "pointwise_dimension",
 )
-
-
-def _check_int(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
 
 
 def _as_series(x: Any, name: str) -> np.ndarray:
@@ -180,9 +176,8 @@ def action_features(
     if not len(features):
         raise ValueError("features must name at least one feature")
     for name, v in (("dt", dt), ("mass", mass), ("length", length), ("gravity", gravity)):
-        if not (isinstance(v, numbers.Real) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-    lags = _check_int("lags", lags, 1)
+        check_real(name, v, min=0.0, closed="right")
+    lags = check_int("lags", lags, min=1)
     out: dict[str, np.ndarray] = {}
     for name in features:
         if name == "angle":
@@ -201,35 +196,6 @@ def action_features(
             pos = length * np.stack([np.sin(th), np.cos(th)], axis=-1)
             out[name] = delay_embed(pos, lags)
     return out
-
-
-def trajectory_features(traj: Any, **kwargs: Any) -> list[dict[str, np.ndarray]]:
-    """:func:`action_features` of every trial of an unbatched :class:`Trajectory`.
-
-    Args:
-        traj: A :class:`goalbayes.pendulum.Trajectory` with ``theta`` of shape
-            ``(num_trials, T)`` and scalar body parameters.
-        **kwargs: Passed to :func:`action_features` (``dt`` and the body parameters are
-            taken from the trajectory).
-
-    Returns:
-        One feature dict per trial.
-    """
-    if getattr(traj, "batched", True) or traj.theta.ndim != 2:
-        raise ValueError("trajectory_features needs an unbatched trajectory (num_trials, T)")
-    body = traj.body
-    params = {}
-    for name in ("mass", "length", "gravity"):
-        v = getattr(body, name)
-        if hasattr(v, "ndim") and v.ndim > 0:
-            raise ValueError(f"the body's {name} must be a scalar")
-        params[name] = float(v)
-    theta = traj.theta.numpy()
-    omega = traj.omega.numpy()
-    return [
-        action_features(theta[j], omega[j], dt=traj.dt, **params, **kwargs)
-        for j in range(theta.shape[0])
-    ]
 
 
 # =========================================================================== densities
@@ -258,6 +224,16 @@ class GaussianMixtureAIC(DensityMixin, BaseEstimator):
         n_features_in_: D.
     """
 
+    _parameter_constraints: dict = {
+        "max_components": [Interval(Integral, 1, None, closed="left")],
+        "covariance_type": [StrOptions({"full", "tied", "diag", "spherical"})],
+        "reg_covar": [Interval(Real, 0.0, None, closed="left")],
+        "n_init": [Interval(Integral, 1, None, closed="left")],
+        "max_iter": [Interval(Integral, 1, None, closed="left")],
+        "tol": [Interval(Real, 0.0, None, closed="left")],
+        "random_state": ["random_state"],
+    }
+
     def __init__(
         self,
         max_components: int = 8,
@@ -278,9 +254,7 @@ class GaussianMixtureAIC(DensityMixin, BaseEstimator):
 
     def fit(self, X: Any, y: Any = None) -> GaussianMixtureAIC:
         """Fit every candidate on ``X`` ``(N, D)`` (``N >= 2``) and keep the min-AIC one."""
-        _check_int("max_components", self.max_components, 1)
-        _check_int("n_init", self.n_init, 1)
-        _check_int("max_iter", self.max_iter, 1)
+        self._validate_params()
         X = check_array(X, dtype=np.float64, ensure_min_samples=2)
         distinct = np.unique(X, axis=0).shape[0]
         tried = list(range(1, min(int(self.max_components), distinct) + 1))
@@ -482,30 +456,6 @@ def per_class_accuracy(log_densities_by_class: Sequence[Any]) -> np.ndarray:
     return acc
 
 
-def balanced_accuracy(y_true: Any, y_pred: Any, *, num_classes: int | None = None) -> float:
-    """Mean over classes present in ``y_true`` of the fraction of them predicted right.
-
-    Args:
-        y_true, y_pred: ``(N,)`` integer labels in ``0 .. C-1``.
-        num_classes: C; default ``max(labels) + 1``.
-
-    Returns:
-        The balanced accuracy in ``[0, 1]``.
-    """
-    yt = np.asarray(y_true)
-    yp = np.asarray(y_pred)
-    if yt.ndim != 1 or yt.shape != yp.shape or yt.size == 0:
-        raise ValueError("y_true and y_pred must be non-empty (N,) arrays of the same shape")
-    for name, y in (("y_true", yt), ("y_pred", yp)):
-        if not np.issubdtype(y.dtype, np.integer) or (y < 0).any():
-            raise ValueError(f"{name} must hold non-negative integer labels")
-    c = int(max(yt.max(), yp.max()) + 1) if num_classes is None else int(num_classes)
-    if yt.max() >= c or yp.max() >= c:
-        raise ValueError(f"labels must be < num_classes={c}")
-    recalls = [np.mean(yp[yt == k] == k) for k in range(c) if (yt == k).any()]
-    return float(np.mean(recalls))
-
-
 def window_log_densities(log_densities: Any, window: int, *, step: int | None = None) -> np.ndarray:
     """Sums of point log-densities over windows of consecutive points.
 
@@ -526,8 +476,8 @@ def window_log_densities(log_densities: Any, window: int, *, step: int | None = 
     if not np.isfinite(ld).all():
         raise ValueError("log_densities must be finite to be summed")
     n = ld.shape[0]
-    window = _check_int("window", window, 1)
-    step = window if step is None else _check_int("step", step, 1)
+    window = check_int("window", window, min=1)
+    step = window if step is None else check_int("step", step, min=1)
     if window > n:
         raise ValueError(f"window={window} is longer than the action ({n} points)")
     cum = np.concatenate([np.zeros((1, ld.shape[1])), np.cumsum(ld, axis=0)], axis=0)
@@ -552,6 +502,28 @@ def window_accuracy(
     return per_class_accuracy(
         [window_log_densities(ld, window, step=step) for ld in log_densities_by_class]
     )
+
+
+def neighbor_average(points: Any, values: Any, k: int) -> np.ndarray:
+    """Mean of ``values`` over each point's ``k`` nearest neighbours (itself included).
+
+    Smooths a per-point quantity over the geometry (e.g. the pointwise dimension along a
+    trajectory, for a figure).
+
+    Args:
+        points: ``(N, D)`` points.
+        values: ``(N,)`` one value per point.
+        k: Neighbours averaged (``min(k, N)``; 1 returns ``values``).
+
+    Returns:
+        ``(N,)`` float64 averages.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    values = np.asarray(values)
+    k = min(check_int("k", k, min=1), points.shape[0])
+    _, idx = cKDTree(points).query(points, k=k)
+    idx = idx.reshape(points.shape[0], k)
+    return values[idx].mean(axis=1)
 
 
 def summarize(values: Mapping[str, Sequence[float]]) -> dict[str, dict[str, float]]:

@@ -38,7 +38,8 @@ from pyro.infer.autoguide import AutoDelta
 from pyro.infer.autoguide.initialization import init_to_value
 from scipy.special import digamma, polygamma
 
-from goalbayes.dimension.mixture import SHAPE_BOUNDS, WeibullGamma, local_dimension
+from goalbayes._validation import check_choice
+from goalbayes.dimension import SHAPE_BOUNDS, WeibullGamma, inverse_trigamma, local_dimension
 
 __all__ = ["default_init", "fit_map", "weibull_gamma_mixture"]
 
@@ -102,8 +103,7 @@ def weibull_gamma_mixture(
     Sites: ``weights`` (M,), ``dimension``, ``shape``, ``rate`` (plate ``components``),
     ``assignment`` (plate ``points``, enumerated), ``obs``.
     """
-    if prior not in _PRIORS:
-        raise ValueError(f"prior must be one of {_PRIORS}, got {prior!r}")
+    check_choice("prior", prior, _PRIORS)
     if distances is not None:
         if distances.ndim != 2:
             raise ValueError(f"distances must be (N, K), got shape {tuple(distances.shape)}")
@@ -155,10 +155,7 @@ def default_init(distances: Any, num_components: int) -> dict[str, torch.Tensor]
         d[m] = (k - 1) * idx.size / max(gap[idx].sum(), 1e-12)
         y = d[m] * log_r[idx, -1]
         v = max(y.var() - polygamma(1, k), 1e-3)
-        a_m = 1.0 / v + 0.5
-        for _ in range(8):  # Newton for psi_1(a) = v
-            a_m = max(a_m - (polygamma(1, a_m) - v) / polygamma(2, a_m), 1e-3)
-        a[m] = min(a_m, SHAPE_BOUNDS[1] / 2)
+        a[m] = min(float(inverse_trigamma(v, floor=1e-3)), SHAPE_BOUNDS[1] / 2)
         log_b[m] = y.mean() - digamma(k) + digamma(a[m])
     t = partial(torch.tensor, dtype=torch.float64)
     return {
@@ -206,8 +203,7 @@ def fit_map(
         negative log-likelihood plus the constant ``M log((d_hi - d_lo)(a_hi - a_lo))``
         of the uniform priors) and the ``losses`` trace.
     """
-    if optimizer not in ("lbfgs", "adam"):
-        raise ValueError(f"optimizer must be 'lbfgs' or 'adam', got {optimizer!r}")
+    check_choice("optimizer", optimizer, ("lbfgs", "adam"))
     r = torch.as_tensor(np.asarray(distances, dtype=np.float64))
     pyro.set_rng_seed(seed)
     pyro.clear_param_store()

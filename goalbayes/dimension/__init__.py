@@ -1,1 +1,39 @@
-"""goalbayes.dimension."""
+"""Pointwise dimension: K-NN distances, the Weibull-gamma law, its EM mixture and estimator.
+
+docs/science.md §4.1. Layout (one-way imports, top to bottom):
+
+* :mod:`~goalbayes.dimension.neighbors`: K-NN distances within a reference set;
+* :mod:`~goalbayes.dimension.distribution`: the Weibull-gamma law (Pyro distribution and
+  numpy twin), parameter guards, the local (Hill) dimension;
+* :mod:`~goalbayes.dimension.em`: EM for the mixture (``fit_weibull_gamma_mixture``);
+* :mod:`~goalbayes.dimension.mixture`: the scikit-learn estimator ``WeibullGammaMixture``
+  (scale and reference-size normalisation, model selection over M).
+"""
+
+from goalbayes.dimension.distribution import (
+    LOG_RATE_BOUNDS,
+    SHAPE_BOUNDS,
+    WeibullGamma,
+    inverse_trigamma,
+    local_dimension,
+    weibull_gamma_log_prob,
+)
+from goalbayes.dimension.em import MixtureFit, fit_weibull_gamma_mixture
+from goalbayes.dimension.mixture import WeibullGammaMixture, reference_scale
+from goalbayes.dimension.neighbors import as_points, default_workers, knn_distances
+
+__all__ = [
+    "LOG_RATE_BOUNDS",
+    "SHAPE_BOUNDS",
+    "MixtureFit",
+    "WeibullGamma",
+    "WeibullGammaMixture",
+    "as_points",
+    "default_workers",
+    "fit_weibull_gamma_mixture",
+    "inverse_trigamma",
+    "knn_distances",
+    "local_dimension",
+    "reference_scale",
+    "weibull_gamma_log_prob",
+]

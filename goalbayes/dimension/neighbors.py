@@ -1,7 +1,7 @@
 """K-nearest-neighbour distances of point sets against reference sets (docs/science.md §4.1).
 
-The pointwise-dimension estimator (:mod:`goalbayes.dimension.mixture`) needs, for every point ``x``
-of a trajectory, the sorted distances ``r_1 <= ... <= r_K`` from ``x`` to its K nearest
+The pointwise-dimension estimator (:mod:`goalbayes.dimension.mixture`) needs, for every point
+``x`` of a trajectory, the sorted distances ``r_1 <= ... <= r_K`` from ``x`` to its K nearest
 neighbours in a *reference set*: the trajectory itself (completion, paper 4.2) or a training
 trajectory (recognition, paper 3.2). This module computes them with scipy's
 :class:`~scipy.spatial.cKDTree` (about 8 ms for 10-NN on a 5000 x 40 delay embedding; the
@@ -42,6 +42,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from goalbayes._validation import check_int, check_real
+
 __all__ = ["as_points", "default_workers", "knn_distances"]
 
 
@@ -75,12 +77,6 @@ def as_points(x: Any, name: str = "points", *, min_ndim: int = 2) -> np.ndarray:
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} contains NaN or inf")
     return arr
-
-
-def _check_int(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
 
 
 def _query_one(
@@ -179,12 +175,10 @@ def knn_distances(
             ``theiler`` or ``min_distance``.
     """
     pts = as_points(points, "points")
-    k = _check_int("k", k, 1)
-    theiler = _check_int("theiler", theiler, 0)
+    k = check_int("k", k, min=1)
+    theiler = check_int("theiler", theiler, min=0)
     workers = default_workers() if workers is None else int(workers)
-    min_distance = float(min_distance)
-    if not np.isfinite(min_distance) or min_distance < 0:
-        raise ValueError(f"min_distance must be finite and >= 0, got {min_distance}")
+    min_distance = check_real("min_distance", min_distance, min=0.0)
     batch = pts.shape[:-2]
     n, dim = pts.shape[-2:]
 

@@ -1,1 +1,40 @@
-"""goalbayes.symbols."""
+"""Symbols: the DoF dynamics of a movement as a Markov chain over mixture components.
+
+docs/science.md §4.2-4.3. Layout:
+
+* :mod:`~goalbayes.symbols.transitions`: transition counts ``H``, smoothed joint ``Q`` and
+  conditional ``P`` probabilities, the multinomial (mimic) and Markov (model) likelihoods;
+* :mod:`~goalbayes.symbols.likelihood`: :class:`DoFLikelihood`, fitted once on the
+  demonstration (delay embedding -> Weibull-gamma mixture -> symbols -> ``Q``), and the
+  imitator's candidate movements (:func:`simulate_candidates`, :func:`single_swings`).
+"""
+
+from goalbayes.symbols.likelihood import (
+    DoFLikelihood,
+    Movements,
+    as_movements,
+    simulate_candidates,
+    single_swings,
+)
+from goalbayes.symbols.transitions import (
+    DEFAULT_PSEUDOCOUNT,
+    conditional_probabilities,
+    joint_probabilities,
+    markov_log_likelihood,
+    multinomial_log_likelihood,
+    transition_counts,
+)
+
+__all__ = [
+    "DEFAULT_PSEUDOCOUNT",
+    "DoFLikelihood",
+    "Movements",
+    "as_movements",
+    "conditional_probabilities",
+    "joint_probabilities",
+    "markov_log_likelihood",
+    "multinomial_log_likelihood",
+    "simulate_candidates",
+    "single_swings",
+    "transition_counts",
+]

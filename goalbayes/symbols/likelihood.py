@@ -22,7 +22,7 @@ Two directions (docs/science.md §4.3):
   H_obs[i, j] log P'[i, j]`` -> :meth:`DoFLikelihood.observation_log_likelihood`. This is a
   likelihood of the observed data, which Bayesian model comparison needs.
 
-Inputs: a :class:`~goalbayes.pendulum.Trajectory` (every trial of any batch is one
+Inputs: a :class:`~goalbayes.sim.pendulum.Trajectory` (every trial of any batch is one
 movement), an array of positions ``(..., T, 2)``, or a list of ``(T_i, 2)`` arrays of
 different lengths (e.g. one-swing movements).
 """
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes.dimension.mixture import WeibullGammaMixture
+from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.features import delay_embed, one_swing
 from goalbayes.sim.pendulum import EnergyController, Pendulum, Trajectory, simulate
 from goalbayes.symbols.transitions import (

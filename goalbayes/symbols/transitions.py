@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 from scipy.special import gammaln
 
+from goalbayes._validation import check_int, check_real
+
 __all__ = [
     "DEFAULT_PSEUDOCOUNT",
     "conditional_probabilities",
@@ -35,10 +37,7 @@ DEFAULT_PSEUDOCOUNT = 0.5
 
 
 def _check_pseudocount(alpha: float) -> float:
-    alpha = float(alpha)
-    if not np.isfinite(alpha) or alpha <= 0:
-        raise ValueError(f"pseudocount must be finite and > 0, got {alpha}")
-    return alpha
+    return check_real("pseudocount", alpha, min=0.0, closed="right")
 
 
 def transition_counts(symbols: Any, n_states: int) -> np.ndarray:
@@ -56,9 +55,7 @@ def transition_counts(symbols: Any, n_states: int) -> np.ndarray:
     Raises:
         ValueError: for non-integer or out-of-range symbols, or ``n_states < 1``.
     """
-    if isinstance(n_states, bool) or not isinstance(n_states, (int, np.integer)) or n_states < 1:
-        raise ValueError(f"n_states must be an integer >= 1, got {n_states!r}")
-    k = int(n_states)
+    k = check_int("n_states", n_states, min=1)
     if isinstance(symbols, (list, tuple)) and symbols and np.ndim(symbols[0]) == 1:
         lengths = {len(s) for s in symbols}
         if len(lengths) > 1:
@@ -119,19 +116,10 @@ def multinomial_log_likelihood(
     Returns:
         ``(...)`` log-likelihoods; a candidate with no transition gets 0 (normalised: 0).
     """
-    h = np.asarray(counts, dtype=np.float64)
-    q = np.asarray(probabilities, dtype=np.float64)
-    if h.shape[-2:] != q.shape[-2:]:
-        raise ValueError(f"counts {h.shape} and probabilities {q.shape} disagree in k x k")
-    if not np.all(np.isfinite(q)) or np.any(q <= 0):
-        raise ValueError("probabilities must be finite and > 0 (smooth them with a pseudocount)")
-    n = h.sum(axis=(-2, -1))
-    ll = (h * np.log(q)).sum(axis=(-2, -1))
+    h, ll, n = _cell_log_likelihood(counts, probabilities, "probabilities")
     if coefficient:
         ll = ll + gammaln(n + 1.0) - gammaln(h + 1.0).sum(axis=(-2, -1))
-    if normalized:
-        ll = np.where(n > 0, ll / np.maximum(n, 1.0), 0.0)
-    return ll
+    return _per_transition(ll, n) if normalized else ll
 
 
 def markov_log_likelihood(counts: Any, conditional: Any, *, normalized: bool = False) -> np.ndarray:
@@ -145,14 +133,23 @@ def markov_log_likelihood(counts: Any, conditional: Any, *, normalized: bool = F
         conditional: ``(..., k, k)`` chain rows (broadcast against counts), > 0.
         normalized: Divide by the number of transitions.
     """
+    _, ll, n = _cell_log_likelihood(counts, conditional, "conditional")
+    return _per_transition(ll, n) if normalized else ll
+
+
+def _cell_log_likelihood(
+    counts: Any, probabilities: Any, name: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Checked ``H`` ``(..., k, k)``, ``sum_ij H_ij log P_ij`` and ``sum_ij H_ij``, ``(...)``."""
     h = np.asarray(counts, dtype=np.float64)
-    p = np.asarray(conditional, dtype=np.float64)
+    p = np.asarray(probabilities, dtype=np.float64)
     if h.shape[-2:] != p.shape[-2:]:
-        raise ValueError(f"counts {h.shape} and conditional {p.shape} disagree in k x k")
+        raise ValueError(f"counts {h.shape} and {name} {p.shape} disagree in k x k")
     if not np.all(np.isfinite(p)) or np.any(p <= 0):
-        raise ValueError("conditional probabilities must be finite and > 0")
-    ll = (h * np.log(p)).sum(axis=(-2, -1))
-    if normalized:
-        n = h.sum(axis=(-2, -1))
-        ll = np.where(n > 0, ll / np.maximum(n, 1.0), 0.0)
-    return ll
+        raise ValueError(f"{name} must be finite and > 0 (smooth them with a pseudocount)")
+    return h, (h * np.log(p)).sum(axis=(-2, -1)), h.sum(axis=(-2, -1))
+
+
+def _per_transition(ll: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``ll / n`` where there are transitions, 0 where there are none."""
+    return np.where(n > 0, ll / np.maximum(n, 1.0), 0.0)

@@ -8,7 +8,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from goalbayes.dimension.neighbors import knn_distances
+from goalbayes.dimension import knn_distances
 
 
 def brute_force(points, reference=None, k=1, theiler=0):
@@ -141,9 +141,9 @@ def test_bad_input_raises(kwargs, message):
 
 
 def test_default_workers_follow_omp_num_threads(monkeypatch):
-    # A worker process limited to one thread (goalbayes.executors.limit_threads sets
+    # A worker process limited to one thread (goalbayes.workflow.executors.limit_threads sets
     # OMP_NUM_THREADS=1) must not start a KD-tree thread per core; results are the same.
-    from goalbayes.dimension.neighbors import default_workers
+    from goalbayes.dimension import default_workers
 
     pts = np.random.default_rng(0).normal(size=(300, 3))
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)

@@ -10,7 +10,7 @@ from pyro import poutine
 from pyro.infer import TraceEnum_ELBO
 from scipy.special import logsumexp
 
-from goalbayes.dimension.mixture import (
+from goalbayes.dimension import (
     WeibullGamma,
     WeibullGammaMixture,
     fit_weibull_gamma_mixture,

@@ -1,4 +1,5 @@
-"""Recognition engine (goalbayes.recognition) and the Simulation I experiment (fig06).
+"""Recognition engine (goalbayes.recognition); the Simulation I experiment is tested in
+tests/integration/test_recognition_experiment.py.
 
 Statistical tests state their seed and tolerance next to the assertion. Tolerances for
 accuracies of a *fixed* decision rule on ``n`` independent test points per class use the
@@ -7,34 +8,31 @@ binomial sd ``sqrt(p (1 - p) / n)`` (at most ``0.5 / sqrt(n)``) and allow 4 sd.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import warnings
 
 import numpy as np
 import pytest
 from scipy.stats import norm
+from sklearn.metrics import balanced_accuracy_score
 
-from goalbayes.dimension.mixture import WeibullGammaMixture
-from goalbayes.experiments import fig06_recognition as fig06
+from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.recognition import (
     FEATURES,
     DensityClassifier,
     GaussianMixtureAIC,
     action_features,
-    balanced_accuracy,
     decision_weights,
     dimension_classifier,
     gmm_classifier,
+    neighbor_average,
     per_class_accuracy,
     summarize,
-    trajectory_features,
     window_accuracy,
     window_log_densities,
     wrap_angle,
 )
 from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.workflow.runs import ConfigError
 
 
 def binomial_tol(n: int, p: float = 0.5, k: float = 4.0) -> float:
@@ -94,22 +92,22 @@ def test_wrap_angle():
     np.testing.assert_allclose(np.exp(1j * w), np.exp(1j * x), atol=1e-12)
 
 
-def test_trajectory_features_match_action_features():
+def test_action_features_of_a_simulated_trial_match_the_pendulum():
+    # The energy feature equals the simulator's energy, the embedding its positions.
     body = Pendulum(theta_min=math.pi / 8, noise_std=1.0, length=1.5)
     traj = simulate(body, EnergyController(0.0), duration=3.0, num_trials=2, seed=3)
-    feats = trajectory_features(traj, lags=4, spectrum_window=1.0)
-    assert len(feats) == 2
-    ref = action_features(
-        traj.theta[1].numpy(),
-        traj.omega[1].numpy(),
+    feats = action_features(
+        traj.theta[0].numpy(),
+        traj.omega[0].numpy(),
         dt=0.01,
         length=1.5,
         lags=4,
         spectrum_window=1.0,
     )
-    for k in FEATURES:
-        np.testing.assert_array_equal(feats[1][k], ref[k])
-    np.testing.assert_allclose(feats[0]["energy"][:, 0], traj.energy()[0].numpy(), atol=1e-12)
+    np.testing.assert_allclose(feats["energy"][:, 0], traj.energy()[0].numpy(), atol=1e-12)
+    np.testing.assert_allclose(
+        feats["pointwise_dimension"][:, :2], traj.positions()[0, :-3].numpy(), atol=1e-12
+    )
 
 
 @pytest.mark.parametrize(
@@ -175,7 +173,7 @@ def test_gmm_classifier_separated_classes():
     clf = gmm_classifier(4, random_state=0).fit(train)
     acc = per_class_accuracy([clf.log_densities(x) for x in test])
     assert acc.min() >= 0.995
-    assert balanced_accuracy(
+    assert balanced_accuracy_score(
         np.repeat([0, 1], 500), np.concatenate([clf.predict(x) for x in test])
     ) == pytest.approx(acc.mean())
 
@@ -262,21 +260,6 @@ def test_classifier_bad_input():
 
 
 # =========================================================================== scores
-def test_balanced_accuracy_by_hand():
-    y_true = np.array([0, 0, 0, 1, 1])
-    y_pred = np.array([0, 1, 0, 1, 0])
-    assert balanced_accuracy(y_true, y_pred) == pytest.approx((2 / 3 + 1 / 2) / 2)
-    # a class absent from y_true does not count; a perfect predictor scores 1
-    assert balanced_accuracy(np.array([2, 2]), np.array([2, 0]), num_classes=3) == 0.5
-    assert balanced_accuracy(y_true, y_true) == 1.0
-    with pytest.raises(ValueError, match="same shape"):
-        balanced_accuracy(y_true, y_pred[:3])
-    with pytest.raises(ValueError, match="integer"):
-        balanced_accuracy(y_true.astype(float), y_pred)
-    with pytest.raises(ValueError, match="num_classes"):
-        balanced_accuracy(y_true, y_pred, num_classes=1)
-
-
 def test_per_class_accuracy_and_ties_by_hand():
     # class 0: right, wrong, tie -> (1 + 0 + 0.5) / 3; class 1: right, right -> 1
     c0 = np.array([[0.0, -1.0], [-2.0, 1.0], [3.0, 3.0]])
@@ -325,116 +308,14 @@ def test_window_accuracy_grows_with_the_window_as_predicted():
     assert accs == sorted(accs) and accs[-1] == 1.0
 
 
-def test_summarize():
-    s = summarize({"a": [1.0, 2.0, 3.0], "b": [0.5]})
-    assert s["a"] == {"mean": 2.0, "sd": 1.0} and s["b"] == {"mean": 0.5, "sd": 0.0}
-
-
-# =========================================================================== experiment
-TINY = dict(
-    duration=8.0,
-    transient=2.0,
-    replicates=2,
-    lags=5,
-    max_components=2,
-    spectrum_window=1.0,
-    windows=(0.1, 1.0),
-    neighborhood=10,
-    sensitivity=False,
-    sensitivity_replicates=1,
-    sensitivity_noise=(0.3,),
-    sensitivity_neighbors=(3,),
-    variants=(),
-)
-
-
-def test_experiment_is_deterministic_and_seed_dependent():
-    cfg = fig06.Config(**TINY)
-    a = fig06.run_replicates(cfg)
-    b = fig06.run_replicates(cfg)
-    c = fig06.run_replicates(cfg.replace(seed=cfg.seed + 1))
-    for f in FEATURES:
-        np.testing.assert_array_equal(a["per_class"][f], b["per_class"][f])
-        np.testing.assert_array_equal(a["windows"][f], b["windows"][f])
-    assert any(
-        not np.array_equal(a["per_class"][f], c["per_class"][f]) for f in ("energy", "angle")
-    )
-    assert a["per_class"]["energy"].shape == (2, 2)
-    # the sensitivity cell at the default setting is the main run's first replicate
-    sens = fig06.run_sensitivity(cfg)
-    (cell,) = sens["grid"]
-    assert cell["mean"] == pytest.approx(a["per_class"]["pointwise_dimension"][0].mean())
-    assert sens["variants"][0]["variant"] == "default"
-    assert sens["variants"][0]["mean"] == pytest.approx(cell["mean"])
-
-
 def test_neighbor_average_by_hand():
     pts = np.array([[0.0], [1.0], [10.0], [11.5]])
     vals = np.array([1.0, 3.0, 5.0, 9.0])
-    np.testing.assert_allclose(fig06.neighbor_average(pts, vals, 2), [2.0, 2.0, 7.0, 7.0])
-    np.testing.assert_allclose(fig06.neighbor_average(pts, vals, 10), [4.5] * 4)
+    np.testing.assert_allclose(neighbor_average(pts, vals, 2), [2.0, 2.0, 7.0, 7.0])
+    np.testing.assert_allclose(neighbor_average(pts, vals, 10), [4.5] * 4)
+    np.testing.assert_array_equal(neighbor_average(pts, vals, 1), vals)
 
 
-def test_parse_variant():
-    assert fig06.parse_variant("lags=10, common_units=false,noise_std=1") == {
-        "lags": 10,
-        "common_units": False,
-        "noise_std": 1.0,
-    }
-    for bad in ("K=3", "lags", "lags=x", "common_units=maybe"):
-        with pytest.raises(ConfigError):
-            fig06.parse_variant(bad)
-
-
-@pytest.mark.parametrize(
-    "change, match",
-    [
-        ({"scale": "mad"}, "scale"),
-        ({"n_neighbors": 0}, "n_neighbors"),
-        ({"noise_std": -1.0}, "noise_std"),
-        ({"replicates": 0}, "replicates"),
-        ({"sensitivity_replicates": 0}, "sensitivity_replicates"),
-        ({"windows": ()}, "windows"),
-        ({"windows": (0.001,)}, "at least one step"),
-        ({"variants": ("lags=0",)}, "variants"),
-        ({"variants": ("K=3",)}, "variants"),
-        ({"backend": "gpu"}, "backend"),
-        ({"transient": 60.0}, "transient"),
-        ({"spectrum_window": 0.01}, "spectrum_window"),
-        ({"sensitivity_neighbors": ()}, "sensitivity"),
-    ],
-)
-def test_config_rejects_bad_values(change, match):
-    with pytest.raises(ConfigError, match=match):
-        fig06.Config(**change)
-
-
-def test_config_defaults_and_smoke():
-    cfg = fig06.Config()
-    assert cfg.replicates >= 20 and cfg.duration == 60.0 and cfg.transient == 10.0
-    assert {0.3, 1.0, 3.0} <= set(cfg.sensitivity_noise)
-    assert {5, 10, 20} <= set(cfg.sensitivity_neighbors)
-    smoke = cfg.smoke()
-    assert dataclasses.replace(smoke) == smoke and smoke.replicates < cfg.replicates
-
-
-@pytest.mark.slow
-def test_default_setting_meets_the_paper_bar_on_two_replicates():
-    # Full-length actions, the default method, 2 replicates (seed 6): the bar of the
-    # issue with a margin of 2 points for the small number of replicates.
-    cfg = fig06.Config(replicates=2, sensitivity=False, windows=(1.0,))
-    res = fig06.run_replicates(cfg)
-    acc = {f: a.mean() for f, a in res["per_class"].items()}
-    assert acc["energy"] >= 0.90
-    assert acc["pointwise_dimension"] >= 0.88
-    assert abs(acc["pointwise_dimension"] - acc["energy"]) <= 0.07
-    assert max(acc[f] for f in FEATURES[:5]) <= 0.67
-
-
-def test_csv_tables_quote_commas():
-    import csv
-    import io
-
-    text = fig06._csv([{"variant": "lags=5,n_neighbors=2", "mean": 0.123456789}])
-    (row,) = list(csv.DictReader(io.StringIO(text)))
-    assert row == {"variant": "lags=5,n_neighbors=2", "mean": "0.123457"}
+def test_summarize():
+    s = summarize({"a": [1.0, 2.0, 3.0], "b": [0.5]})
+    assert s["a"] == {"mean": 2.0, "sd": 1.0} and s["b"] == {"mean": 0.5, "sd": 0.0}
