@@ -1,7 +1,7 @@
-"""Inference engines that take any Pyro model; the posterior object (docs/design.md §1-2).
+"""Inference engines that take any Pyro model (docs/design.md §1-2).
 
-Engines (each returns a :class:`GoalPosterior`, a weighted set of atoms over the latent
-sites, with the per-observation log-likelihood of every atom):
+Each engine returns a :class:`~goalbayes.inference.posterior.GoalPosterior`, a weighted set
+of atoms over the latent sites, with the per-observation log-likelihood of every atom:
 
 * :func:`enumerate_posterior` -- exact marginalisation over discrete latent sites by Pyro
   parallel enumeration (``poutine.enum``): every enumerated site is one axis, the joint
@@ -10,180 +10,47 @@ sites, with the per-observation log-likelihood of every atom):
   .compute_marginals`` for cross-checking.
 * :func:`svi_posterior` -- SVI with an ``AutoNormal`` guide (mean-field normal in the
   unconstrained space) and ``Trace_ELBO`` with reparameterised gradients. This needs a
-  likelihood differentiable in the latents; the goal models provide one by interpolating a
-  common-random-number likelihood table (a differentiable relaxation, see
-  :mod:`goalbayes.models.goal`).
+  likelihood differentiable in the latents (the goal models interpolate their table
+  between grid points, see :mod:`goalbayes.models.goal`). The user's global Pyro parameter
+  store is left untouched (the fit runs in a scope of its own).
 * :func:`importance_posterior` -- self-normalised importance sampling with the prior as the
-  proposal, vectorised over particles; reports the effective sample size and the log
+  proposal, vectorised over particles by ``pyro.infer.importance
+  .vectorized_importance_weights``; reports the effective sample size and the log
   evidence ``log mean_s w_s``.
 
-Conventions: observations live in ``pyro.plate("observations", n_obs)``; every site in
-that plate contributes to the per-observation log-likelihood. Pure: no I/O; imports no
-model or experiment.
+Prior draws come from ``pyro.infer.Predictive``. Conventions: observations live in
+``pyro.plate("observations", n_obs)``; every site in that plate contributes to the
+per-observation log-likelihood; the target latent is the caller's or the model's first
+latent site, never a fixed name. Pure: no I/O; imports no model or experiment.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pyro
 import torch
 from pyro import poutine
-from pyro.infer import SVI, Trace_ELBO, TraceEnum_ELBO, config_enumerate
+from pyro.infer import SVI, Predictive, Trace_ELBO, TraceEnum_ELBO, config_enumerate
 from pyro.infer.autoguide import AutoNormal
+from pyro.infer.importance import vectorized_importance_weights
 from pyro.poutine.util import site_is_subsample
+from tqdm.auto import tqdm
+
+from goalbayes._validation import check_int, check_real
+from goalbayes.inference.posterior import GoalPosterior
 
 __all__ = [
-    "GoalPosterior",
+    "OBS_PLATE",
     "enumerate_posterior",
     "enumeration_marginals",
     "importance_posterior",
     "svi_posterior",
-    "weighted_hdi",
 ]
 
 OBS_PLATE = "observations"
-
-
-def weighted_hdi(
-    values: np.ndarray, weights: np.ndarray, prob: float = 0.94
-) -> tuple[float, float]:
-    """Shortest interval ``[a, b]`` of atoms holding at least ``prob`` of the weight.
-
-    Args:
-        values: ``(S,)`` atom values.
-        weights: ``(S,)`` non-negative weights (normalised inside).
-        prob: Mass in ``(0, 1]``.
-    """
-    if not 0 < prob <= 1:
-        raise ValueError(f"prob must be in (0, 1], got {prob}")
-    order = np.argsort(values, kind="stable")
-    v = np.asarray(values, dtype=np.float64)[order]
-    w = np.asarray(weights, dtype=np.float64)[order]
-    w = w / w.sum()
-    c = np.concatenate([[0.0], np.cumsum(w)])
-    best = (v[0], v[-1])
-    j = 0
-    width = np.inf
-    for i in range(len(v)):
-        j = max(j, i)
-        while j < len(v) and c[j + 1] - c[i] < prob - 1e-12:
-            j += 1
-        if j >= len(v):
-            break
-        if v[j] - v[i] < width:
-            width = v[j] - v[i]
-            best = (float(v[i]), float(v[j]))
-    return best
-
-
-@dataclass
-class GoalPosterior:
-    """A posterior as weighted atoms over named latents.
-
-    Attributes:
-        values: ``name -> (S,)`` atom values (grid points, or samples).
-        weights: ``(S,)`` normalised posterior weights (uniform for SVI samples).
-        log_lik: ``(S, n_obs)`` per-observation log-likelihood of every atom.
-        prior_values: ``name -> (P,)`` prior atoms (grid points or prior draws).
-        prior_weights: ``(P,)`` their normalised weights.
-        engine: ``"grid"``, ``"svi"`` or ``"importance"``.
-        target: The main latent (``"G"``).
-        log_evidence: ``log p(data)`` (exact on the grid; importance estimate; the final
-            ELBO, a lower bound, for SVI).
-        ess: Effective sample size of the weights (``1 / sum w^2``).
-        constant_data: Arrays recorded in arviz' ``constant_data`` (grid, counts, ...).
-        settings: Scalars describing the run (engine, tempering, body, ...).
-    """
-
-    values: dict[str, np.ndarray]
-    weights: np.ndarray
-    log_lik: np.ndarray
-    prior_values: dict[str, np.ndarray]
-    prior_weights: np.ndarray
-    engine: str
-    target: str = "G"
-    log_evidence: float = float("nan")
-    ess: float = float("nan")
-    constant_data: dict[str, Any] = field(default_factory=dict)
-    settings: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def names(self) -> list[str]:
-        return list(self.values)
-
-    def _v(self, name: str | None) -> np.ndarray:
-        name = self.target if name is None else name
-        if name not in self.values:
-            raise ValueError(f"unknown latent {name!r}; have {self.names}")
-        return self.values[name]
-
-    def cdf(self, x: float, name: str | None = None) -> float:
-        """``P(name <= x)``."""
-        return float(self.weights[self._v(name) <= x].sum())
-
-    def prob_below(self, x: float, name: str | None = None) -> float:
-        """``P(name < x)`` (strict)."""
-        return float(self.weights[self._v(name) < x].sum())
-
-    def mean(self, name: str | None = None) -> float:
-        return float(np.sum(self.weights * self._v(name)))
-
-    def sd(self, name: str | None = None) -> float:
-        v = self._v(name)
-        m = np.sum(self.weights * v)
-        return float(np.sqrt(max(np.sum(self.weights * (v - m) ** 2), 0.0)))
-
-    def hdi(self, prob: float = 0.94, name: str | None = None) -> tuple[float, float]:
-        """Shortest interval with posterior mass >= ``prob`` (see :func:`weighted_hdi`)."""
-        return weighted_hdi(self._v(name), self.weights, prob)
-
-    def marginal(self, name: str | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Distinct values of a latent and their posterior probabilities (grid marginal)."""
-        v = self._v(name)
-        uniq, inv = np.unique(v, return_inverse=True)
-        return uniq, np.bincount(inv, weights=self.weights, minlength=len(uniq))
-
-    def sample(self, n: int, seed: int = 0, *, all_latents: bool = False):
-        """``n`` draws (resampled atoms): ``(n,)`` of the target, or ``name -> (n,)``."""
-        idx = self.sample_indices(n, seed)
-        if all_latents:
-            return {k: v[idx] for k, v in self.values.items()}
-        return self._v(None)[idx]
-
-    def sample_indices(self, n: int, seed: int = 0) -> np.ndarray:
-        rng = np.random.default_rng(seed)
-        return rng.choice(len(self.weights), size=int(n), p=self.weights)
-
-    def summary(self, prob: float = 0.94, bounds: dict[str, float] | None = None):
-        """A pandas table: one row per latent (mean, sd, HDI, and ``P(x < bound)``).
-
-        Args:
-            prob: HDI mass.
-            bounds: ``name -> b`` adds the column ``P(< b)`` (e.g. ``{"G": theta_min}``).
-        """
-        import pandas as pd
-
-        rows = []
-        lo, hi = f"hdi_{100 * (1 - prob) / 2:g}%", f"hdi_{100 * (1 + prob) / 2:g}%"
-        for name in self.names:
-            a, b = self.hdi(prob, name)
-            row = {"latent": name, "mean": self.mean(name), "sd": self.sd(name), lo: a, hi: b}
-            if bounds and name in bounds:
-                row[f"P(<{bounds[name]:.4g})"] = self.prob_below(bounds[name] - 1e-9, name)
-            rows.append(row)
-        table = pd.DataFrame(rows).set_index("latent")
-        table.attrs.update(engine=self.engine, ess=self.ess, log_evidence=self.log_evidence)
-        return table
-
-    def to_inference_data(self, **kwargs: Any):
-        """arviz InferenceData (see :func:`goalbayes.diagnostics.to_inference_data`)."""
-        from goalbayes.diagnostics import to_inference_data
-
-        return to_inference_data(self, **kwargs)
 
 
 # --------------------------------------------------------------------------- helpers
@@ -221,13 +88,18 @@ def _in_obs_plate(site: dict) -> bool:
 
 # --------------------------------------------------------------------------- grid engine
 def enumerate_posterior(
-    model: Callable, *args: Any, target: str = "G", **kwargs: Any
+    model: Callable, *args: Any, target: str | None = None, **kwargs: Any
 ) -> GoalPosterior:
     """Exact posterior over all discrete latent sites by parallel enumeration.
 
     Every enumerated site is an axis; a site may carry ``infer={"values": tensor}`` giving
     the value of each category (else the category index is the value). The model's
     observations must sit in ``pyro.plate("observations", n_obs)``.
+
+    Args:
+        model: A Pyro model with discrete latent sites and an observation plate.
+        *args, **kwargs: Passed to the model.
+        target: The main latent (default: the model's first latent site).
 
     Returns:
         A grid :class:`GoalPosterior`: atoms are all grid combinations (C order over the
@@ -311,7 +183,6 @@ def enumerate_posterior(
         engine="grid",
         target=target,
         log_evidence=log_z,
-        ess=float(1.0 / np.sum((weights / weights.sum()) ** 2)),
         constant_data={"grid_shape": np.array([len(g) for g in grids])},
         settings={"axes": latent},
     )
@@ -342,34 +213,47 @@ def enumeration_marginals(model: Callable, *args: Any, **kwargs: Any) -> dict[st
 
 
 # --------------------------------------------------------------------------- sampling engines
-def _vectorised_trace(model: Callable, n: int, nest: int, args, kwargs, data=None):
-    def wrapped():
-        with pyro.plate("_particles", n, dim=-(nest + 1)):
+def _latent_sites(model: Callable, args, kwargs) -> list[str]:
+    with poutine.block():
+        tr = poutine.trace(model).get_trace(*args, **kwargs)
+    return [
+        name
+        for name, site in tr.nodes.items()
+        if site["type"] == "sample" and not site["is_observed"] and not site_is_subsample(site)
+    ]
+
+
+def _pointwise(tr, n: int) -> np.ndarray:
+    """``(n, n_obs)`` per-observation log-likelihood of a trace vectorised over ``n`` draws."""
+    pointwise = None
+    for site in tr.nodes.values():
+        if site["type"] != "sample" or site_is_subsample(site) or not site["is_observed"]:
+            continue
+        if _in_obs_plate(site):
+            lp = site["log_prob"].detach().to(torch.float64).reshape(n, -1)
+            pointwise = lp if pointwise is None else pointwise + lp
+    if pointwise is None:
+        raise ValueError(f"no site inside pyro.plate({OBS_PLATE!r}, ...)")
+    return pointwise.numpy()
+
+
+def _conditioned_trace(model: Callable, draws: dict, n: int, nest: int, args, kwargs):
+    """The model conditioned on ``draws`` (``name -> (n, ...)``), vectorised over draws."""
+
+    def vectorised():
+        with pyro.plate("_draws", n, dim=-(nest + 1)):
             return model(*args, **kwargs)
 
-    m = poutine.condition(wrapped, data=data) if data is not None else wrapped
-    tr = poutine.trace(m).get_trace()
+    data = {k: v.reshape((n,) + (1,) * nest) for k, v in draws.items()}
+    tr = poutine.trace(poutine.condition(vectorised, data=data)).get_trace()
     tr.compute_log_prob()
     return tr
 
 
-def _particle_summaries(tr, n: int) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-    """Latent values ``(n,)``, likelihood ``(n,)`` and pointwise ``(n, n_obs)`` of a trace."""
-    values, loglik, pointwise = {}, torch.zeros(n, dtype=torch.float64), None
-    for name, site in tr.nodes.items():
-        if site["type"] != "sample" or site_is_subsample(site):
-            continue
-        if not site["is_observed"]:
-            values[name] = site["value"].detach().reshape(n).numpy().astype(np.float64)
-            continue
-        lp = site["log_prob"].detach().to(torch.float64)
-        lp = lp.reshape(n, -1)
-        loglik = loglik + lp.sum(-1)
-        if _in_obs_plate(site):
-            pointwise = lp if pointwise is None else pointwise + lp
-    if pointwise is None:
-        raise ValueError(f"no site inside pyro.plate({OBS_PLATE!r}, ...)")
-    return values, loglik.numpy(), pointwise.numpy()
+def _prior_draws(model: Callable, n: int, seed: int, latents: list[str], args, kwargs):
+    pyro.set_rng_seed(seed)
+    draws = Predictive(model, num_samples=n, return_sites=latents, parallel=True)(*args, **kwargs)
+    return {k: draws[k].detach().reshape(n).numpy().astype(np.float64) for k in latents}
 
 
 def importance_posterior(
@@ -377,32 +261,50 @@ def importance_posterior(
     *args: Any,
     num_samples: int = 2000,
     seed: int = 0,
-    target: str = "G",
+    target: str | None = None,
     **kwargs: Any,
 ) -> GoalPosterior:
     """Self-normalised importance sampling, the prior as the proposal.
 
-    The model is run once, vectorised over ``num_samples`` particles (an outer plate);
-    ``log w_s`` is the sum of the observed/factor sites' log-probabilities.
+    The proposal is the model with its observed sites hidden; Pyro's
+    ``vectorized_importance_weights`` runs it once over ``num_samples`` particles, so
+    ``log w_s`` is the sum of the observed/factor sites' log-probabilities of draw ``s``.
+
+    Args:
+        model: A Pyro model with an observation plate.
+        *args, **kwargs: Passed to the model.
+        num_samples: Particles (>= 1).
+        seed: Seed of the proposal draws (prior draws use ``seed + 1``).
+        target: The main latent (default: the model's first latent site).
 
     Returns:
         A posterior with ``ess = 1 / sum w^2`` and ``log_evidence = log mean_s w_s``.
+
+    Raises:
+        ValueError: if ``num_samples < 1``.
     """
+    num_samples = check_int("num_samples", num_samples, min=1, caller="importance_posterior")
     nest = _max_plate_nesting(model, args, kwargs)
+    latents = _latent_sites(model, args, kwargs)
+    proposal = poutine.block(model, hide_fn=lambda site: site["is_observed"])
     pyro.set_rng_seed(seed)
-    tr = _vectorised_trace(model, num_samples, nest, args, kwargs)
-    values, logw, pointwise = _particle_summaries(tr, num_samples)
+    logw, model_tr, _ = vectorized_importance_weights(
+        model, proposal, *args, num_samples=num_samples, max_plate_nesting=nest, **kwargs
+    )
+    logw = logw.detach().to(torch.float64).reshape(num_samples).numpy()
+    values = {
+        k: model_tr.nodes[k]["value"].detach().reshape(num_samples).numpy().astype(np.float64)
+        for k in latents
+    }
+    pointwise = _pointwise(model_tr, num_samples)
     log_z = float(np.logaddexp.reduce(logw) - np.log(num_samples))
     w = np.exp(logw - logw.max())
     w = w / w.sum()
-    pyro.set_rng_seed(seed + 1)
-    prior_tr = _vectorised_trace(model, num_samples, nest, args, kwargs)
-    prior_vals, _, _ = _particle_summaries(prior_tr, num_samples)
     return GoalPosterior(
         values=values,
         weights=w,
         log_lik=pointwise,
-        prior_values=prior_vals,
+        prior_values=_prior_draws(model, num_samples, seed + 1, latents, args, kwargs),
         prior_weights=np.full(num_samples, 1.0 / num_samples),
         engine="importance",
         target=target,
@@ -420,47 +322,68 @@ def svi_posterior(
     num_particles: int = 16,
     num_samples: int = 2000,
     seed: int = 0,
-    target: str = "G",
+    target: str | None = None,
+    progress: bool = False,
     **kwargs: Any,
 ) -> GoalPosterior:
     """SVI with an ``AutoNormal`` guide; gradients by reparameterisation (``Trace_ELBO``).
 
     Valid only for a likelihood differentiable in the latents (e.g. the goal models'
-    interpolated CRN table). The returned atoms are ``num_samples`` guide draws with equal
-    weights; ``log_evidence`` is the ELBO averaged over the last 50 steps.
+    interpolated table). The fit runs in a parameter-store scope of its own, so the
+    user's global Pyro parameters are neither used nor cleared.
+
+    Args:
+        model: A Pyro model with an observation plate.
+        *args, **kwargs: Passed to the model.
+        num_steps: Optimisation steps (>= 1).
+        lr: ClippedAdam learning rate.
+        num_particles: ELBO particles per step (vectorised).
+        num_samples: Guide draws returned as equal-weight atoms (>= 1).
+        seed: Seed of the fit and of the draws (prior draws use ``seed + 1``).
+        target: The main latent (default: the model's first latent site).
+        progress: Show a tqdm progress bar over the steps.
+
+    Returns:
+        ``num_samples`` guide draws with equal weights; ``log_evidence`` is the ELBO
+        averaged over the last (up to) 50 steps.
+
+    Raises:
+        ValueError: for ``num_steps``, ``num_particles`` or ``num_samples`` below 1.
     """
+    num_steps = check_int("num_steps", num_steps, min=1, caller="svi_posterior")
+    num_particles = check_int("num_particles", num_particles, min=1, caller="svi_posterior")
+    num_samples = check_int("num_samples", num_samples, min=1, caller="svi_posterior")
+    lr = check_real("lr", lr, min=0.0, closed="neither", caller="svi_posterior")
     nest = _max_plate_nesting(model, args, kwargs)
-    pyro.clear_param_store()
-    pyro.set_rng_seed(seed)
+    latents = _latent_sites(model, args, kwargs)
 
     def bound_model():
         return model(*args, **kwargs)
 
-    guide = AutoNormal(bound_model, init_scale=0.3)
-    svi = SVI(
-        bound_model,
-        guide,
-        pyro.optim.ClippedAdam({"lr": lr, "lrd": 0.995}),
-        Trace_ELBO(num_particles=num_particles, vectorize_particles=True, max_plate_nesting=nest),
-    )
-    losses = [float(svi.step()) for _ in range(num_steps)]
-    with torch.no_grad(), pyro.plate("_particles", num_samples, dim=-(nest + 1)):
-        draws = guide()
-    data = {k: v.detach() for k, v in draws.items()}
-    tr = _vectorised_trace(model, num_samples, nest, args, kwargs, data=data)
-    values, _, pointwise = _particle_summaries(tr, num_samples)
-    for k, v in data.items():
-        values[k] = v.reshape(num_samples).numpy().astype(np.float64)
-    pyro.set_rng_seed(seed + 1)
-    prior_tr = _vectorised_trace(model, num_samples, nest, args, kwargs)
-    prior_vals, _, _ = _particle_summaries(prior_tr, num_samples)
+    with pyro.get_param_store().scope():
+        pyro.set_rng_seed(seed)
+        guide = AutoNormal(bound_model, init_scale=0.3)
+        svi = SVI(
+            bound_model,
+            guide,
+            pyro.optim.ClippedAdam({"lr": lr, "lrd": 0.995}),
+            Trace_ELBO(
+                num_particles=num_particles, vectorize_particles=True, max_plate_nesting=nest
+            ),
+        )
+        losses = [
+            float(svi.step()) for _ in tqdm(range(num_steps), desc="SVI", disable=not progress)
+        ]
+        with torch.no_grad(), pyro.plate("_particles", num_samples, dim=-(nest + 1)):
+            draws = {k: v.detach() for k, v in guide().items()}
+    tr = _conditioned_trace(model, draws, num_samples, nest, args, kwargs)
+    values = {k: draws[k].reshape(num_samples).numpy().astype(np.float64) for k in latents}
     w = np.full(num_samples, 1.0 / num_samples)
-    pyro.clear_param_store()
     return GoalPosterior(
         values=values,
         weights=w,
-        log_lik=pointwise,
-        prior_values=prior_vals,
+        log_lik=_pointwise(tr, num_samples),
+        prior_values=_prior_draws(model, num_samples, seed + 1, latents, args, kwargs),
         prior_weights=w.copy(),
         engine="svi",
         target=target,

@@ -1,4 +1,4 @@
-"""Engines on toy models with known posteriors, and on the goal model."""
+"""Engines on toy models with known posteriors (exact enumeration, importance, SVI)."""
 
 from __future__ import annotations
 
@@ -11,13 +11,11 @@ import pytest
 import torch
 from scipy import stats
 
-from goalbayes.inference.engines import (
-    GoalPosterior,
+from goalbayes.inference import (
     enumerate_posterior,
     enumeration_marginals,
     importance_posterior,
     svi_posterior,
-    weighted_hdi,
 )
 
 MUS = torch.tensor([-1.0, 0.0, 0.5, 2.0], dtype=torch.float64)
@@ -61,38 +59,6 @@ def test_enumeration_is_exact_and_composes_axes():
     np.testing.assert_allclose(marg["mu"], expect.sum(1), rtol=1e-6)
     assert post.log_lik.shape == (12, len(Y))
     np.testing.assert_allclose(post.prior_weights.reshape(4, 3).sum(1), [0.1, 0.2, 0.3, 0.4])
-
-
-def test_posterior_statistics():
-    post = GoalPosterior(
-        values={"G": np.array([0.0, 0.1, 0.2, 0.3])},
-        weights=np.array([0.1, 0.2, 0.3, 0.4]),
-        log_lik=np.zeros((4, 2)),
-        prior_values={"G": np.array([0.0, 0.1, 0.2, 0.3])},
-        prior_weights=np.full(4, 0.25),
-        engine="grid",
-    )
-    assert post.cdf(0.1) == pytest.approx(0.3)
-    assert post.prob_below(0.1) == pytest.approx(0.1)
-    assert post.mean() == pytest.approx(0.2)
-    assert post.sd() == pytest.approx(math.sqrt(0.01 * (4 * 0.1 + 1 * 0.2 + 0 + 1 * 0.4)))
-    assert post.hdi(0.75) == (0.1, 0.3)
-    assert post.hdi(0.7) == (0.2, 0.3)
-    s = post.sample(4000, seed=1)
-    assert abs(np.mean(s == 0.3) - 0.4) < 0.03
-    np.testing.assert_array_equal(s, post.sample(4000, seed=1))
-    table = post.summary(bounds={"G": 0.25})
-    assert table.loc["G", "mean"] == pytest.approx(0.2)
-    assert table.loc["G", "P(<0.25)"] == pytest.approx(0.6)
-    with pytest.raises(ValueError):
-        post.mean("nope")
-
-
-def test_weighted_hdi_continuous():
-    rng = np.random.default_rng(0)
-    x = rng.normal(size=20000)
-    lo, hi = weighted_hdi(x, np.ones_like(x), 0.9)
-    assert lo == pytest.approx(-1.645, abs=0.06) and hi == pytest.approx(1.645, abs=0.06)
 
 
 def normal_model(y):

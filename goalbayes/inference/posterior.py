@@ -1,0 +1,301 @@
+"""The posterior object shared by every model and engine (docs/design.md §1-2).
+
+A :class:`GoalPosterior` is a weighted set of atoms over the named latent sites of a Pyro
+model: the points of an enumerated grid (``engine="grid"``, exact weights), prior draws
+with self-normalised importance weights (``"importance"``) or guide draws with equal
+weights (``"svi"``). Every atom carries its per-observation log-likelihood, which is what
+leave-one-out and model comparison need (:mod:`goalbayes.diagnostics`).
+
+Pure: no I/O; imports no model or experiment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["GoalPosterior", "Posterior", "weighted_hdi"]
+
+ENGINE_NAMES = ("grid", "svi", "importance")
+
+
+def weighted_hdi(
+    values: np.ndarray, weights: np.ndarray, prob: float = 0.94
+) -> tuple[float, float]:
+    """Shortest interval ``[a, b]`` of atoms holding at least ``prob`` of the weight.
+
+    Args:
+        values: ``(S,)`` atom values.
+        weights: ``(S,)`` non-negative weights (normalised inside).
+        prob: Mass in ``(0, 1]``.
+
+    Returns:
+        ``(a, b)``, both atom values.
+    """
+    if not 0 < prob <= 1:
+        raise ValueError(f"prob must be in (0, 1], got {prob}")
+    order = np.argsort(values, kind="stable")
+    v = np.asarray(values, dtype=np.float64)[order]
+    w = np.asarray(weights, dtype=np.float64)[order]
+    w = w / w.sum()
+    c = np.concatenate([[0.0], np.cumsum(w)])
+    best = (v[0], v[-1])
+    j = 0
+    width = np.inf
+    for i in range(len(v)):
+        j = max(j, i)
+        while j < len(v) and c[j + 1] - c[i] < prob - 1e-12:
+            j += 1
+        if j >= len(v):
+            break
+        if v[j] - v[i] < width:
+            width = v[j] - v[i]
+            best = (float(v[i]), float(v[j]))
+    return best
+
+
+def _check_weights(weights: Any, name: str) -> np.ndarray:
+    w = np.asarray(weights, dtype=np.float64).reshape(-1)
+    if w.size == 0:
+        raise ValueError(f"{name} is empty")
+    if not np.isfinite(w).all():
+        raise ValueError(f"{name} contain NaN or inf")
+    if (w < 0).any():
+        raise ValueError(f"{name} must be non-negative")
+    total = w.sum()
+    if total <= 0:
+        raise ValueError(f"{name} are all zero")
+    return w / total
+
+
+@dataclass
+class GoalPosterior:
+    """A posterior as weighted atoms over named latents (one class for every model).
+
+    Attributes:
+        values: ``name -> (S,)`` atom values (grid points, or samples).
+        weights: ``(S,)`` posterior weights, normalised on construction (NaN, inf,
+            negative or all-zero weights are refused).
+        log_lik: ``(S, n_obs)`` per-observation log-likelihood of every atom.
+        prior_values: ``name -> (P,)`` prior atoms (grid points or prior draws).
+        prior_weights: ``(P,)`` their weights (normalised on construction).
+        engine: ``"grid"``, ``"svi"`` or ``"importance"``.
+        target: The main latent; ``None`` takes the first site of the model (in program
+            order), so an engine never assumes a site name.
+        log_evidence: ``log p(data)`` (exact on the grid; the importance estimate; the
+            ELBO averaged over the last steps, a lower bound, for SVI).
+        ess: ``1 / sum w^2`` of the weights: the effective sample size of importance
+            weights; for a grid posterior only the number of grid points that carry the
+            mass (see :attr:`effective_atoms`), not a sampler diagnostic.
+        constant_data: Arrays recorded in arviz' ``constant_data`` (grid, counts, ...).
+        settings: Scalars describing the run (engine, body, ...); arviz ``attrs``.
+        infeasible: ``values -> (S,)`` bool, atoms whose goal lies in the body's
+            infeasible region (set by the model; see :meth:`prob_infeasible`).
+        predictive: Optional ``(draws, seed) -> {name: (n, ...) array}`` simulating
+            observables at latent draws ``name -> (n,)``; used for the prior and posterior
+            predictive groups of :meth:`to_inference_data`.
+        observed: ``name -> array`` the observed values of the predictive variables.
+    """
+
+    values: dict[str, np.ndarray]
+    weights: np.ndarray
+    log_lik: np.ndarray
+    prior_values: dict[str, np.ndarray]
+    prior_weights: np.ndarray
+    engine: str
+    target: str | None = None
+    log_evidence: float = float("nan")
+    ess: float = float("nan")
+    constant_data: dict[str, Any] = field(default_factory=dict)
+    settings: dict[str, Any] = field(default_factory=dict)
+    infeasible: Callable[[Mapping[str, np.ndarray]], np.ndarray] | None = None
+    predictive: Callable[[Mapping[str, np.ndarray], int], dict[str, np.ndarray]] | None = None
+    observed: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.engine not in ENGINE_NAMES:
+            raise ValueError(f"engine must be one of {ENGINE_NAMES}, got {self.engine!r}")
+        if not self.values:
+            raise ValueError("a posterior needs at least one latent")
+        self.weights = _check_weights(self.weights, "posterior weights")
+        self.prior_weights = _check_weights(self.prior_weights, "prior weights")
+        self.values = {
+            k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in self.values.items()
+        }
+        for k, v in self.values.items():
+            if v.shape != self.weights.shape:
+                raise ValueError(f"latent {k!r} has {v.size} atoms but {self.weights.size} weights")
+        self.log_lik = np.asarray(self.log_lik, dtype=np.float64)
+        if self.log_lik.ndim != 2 or self.log_lik.shape[0] != self.weights.size:
+            raise ValueError(
+                f"log_lik must be (atoms, observations) = ({self.weights.size}, n_obs), "
+                f"got {self.log_lik.shape}"
+            )
+        if self.target is None:
+            self.target = next(iter(self.values))
+        if self.target not in self.values:
+            raise ValueError(f"target {self.target!r} is not a latent; have {self.names}")
+        if np.isnan(self.ess):
+            self.ess = self.effective_atoms
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def names(self) -> list[str]:
+        """Latent names, target first among them in program order."""
+        return list(self.values)
+
+    @property
+    def effective_atoms(self) -> float:
+        """``1 / sum w^2``: how many atoms effectively carry the posterior mass."""
+        return float(1.0 / np.sum(self.weights**2))
+
+    def _v(self, name: str | None) -> np.ndarray:
+        name = self.target if name is None else name
+        if name not in self.values:
+            raise ValueError(f"unknown latent {name!r}; have {self.names}")
+        return self.values[name]
+
+    def cdf(self, x: float, name: str | None = None) -> float:
+        """``P(name <= x)``."""
+        return float(self.weights[self._v(name) <= x].sum())
+
+    def prob_below(self, x: float, name: str | None = None) -> float:
+        """``P(name < x)`` (strict)."""
+        return float(self.weights[self._v(name) < x].sum())
+
+    def prob_infeasible(self) -> float:
+        """P(the goal lies in the body's infeasible region); for the pendulum P(G < theta_min).
+
+        Raises:
+            ValueError: if the model did not declare the region.
+        """
+        if self.infeasible is None:
+            raise ValueError("this posterior's model declares no infeasible region")
+        mask = np.asarray(self.infeasible(self.values), dtype=bool).reshape(-1)
+        return float(self.weights[mask].sum())
+
+    def mean(self, name: str | None = None) -> float:
+        """Posterior mean of a latent (the target by default)."""
+        return float(np.sum(self.weights * self._v(name)))
+
+    def sd(self, name: str | None = None) -> float:
+        """Posterior standard deviation of a latent."""
+        v = self._v(name)
+        m = np.sum(self.weights * v)
+        return float(np.sqrt(max(np.sum(self.weights * (v - m) ** 2), 0.0)))
+
+    def hdi(self, prob: float = 0.94, name: str | None = None) -> tuple[float, float]:
+        """Shortest interval with posterior mass >= ``prob`` (see :func:`weighted_hdi`)."""
+        return weighted_hdi(self._v(name), self.weights, prob)
+
+    def quantile(self, q: float, name: str | None = None) -> float:
+        """Smallest atom value ``x`` with ``P(name <= x) >= q``."""
+        v = self._v(name)
+        order = np.argsort(v, kind="stable")
+        c = np.cumsum(self.weights[order])
+        return float(v[order][min(int(np.searchsorted(c, q - 1e-12)), len(v) - 1)])
+
+    def marginal(self, name: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Distinct values of a latent and their posterior probabilities (grid marginal)."""
+        v = self._v(name)
+        uniq, inv = np.unique(v, return_inverse=True)
+        return uniq, np.bincount(inv, weights=self.weights, minlength=len(uniq))
+
+    def _need_grid(self, what: str) -> None:
+        if self.engine != "grid":
+            raise ValueError(f"{what} needs a grid posterior; this one is from {self.engine!r}")
+
+    def pmf(self, x: float | np.ndarray, name: str | None = None) -> np.ndarray | float:
+        """Posterior probability of the grid point(s) ``x`` (0 off the grid).
+
+        Raises:
+            ValueError: for a sampling-engine posterior (atoms are draws, not a grid).
+        """
+        self._need_grid("pmf")
+        uniq, p = self.marginal(name)
+        xs = np.atleast_1d(np.asarray(x, dtype=np.float64))
+        i = np.clip(np.searchsorted(uniq, xs), 0, len(uniq) - 1)
+        hit = np.isclose(uniq[i], xs, rtol=0, atol=1e-9)
+        out = np.where(hit, p[i], 0.0)
+        return float(out[0]) if np.ndim(x) == 0 else out
+
+    def log_prob(self, x: float | np.ndarray, name: str | None = None) -> np.ndarray | float:
+        """``log pmf(x)`` on the grid (``-inf`` off the grid); see :meth:`pmf`."""
+        with np.errstate(divide="ignore"):
+            return np.log(self.pmf(x, name))
+
+    def map(self, name: str | None = None) -> float:
+        """The most probable value: the grid point of largest marginal mass, or for draws
+        the mode of a weighted Gaussian kernel density estimate."""
+        if self.engine == "grid":
+            uniq, p = self.marginal(name)
+            return float(uniq[int(np.argmax(p))])
+        from scipy.stats import gaussian_kde
+
+        v = self._v(name)
+        if np.ptp(v) == 0:
+            return float(v[0])
+        kde = gaussian_kde(v, weights=self.weights)
+        xs = np.linspace(v.min(), v.max(), 512)
+        return float(xs[int(np.argmax(kde(xs)))])
+
+    def sample(self, n: int, seed: int = 0, *, all_latents: bool = False):
+        """``n`` draws (resampled atoms): ``(n,)`` of the target, or ``name -> (n,)``."""
+        idx = self.sample_indices(n, seed)
+        if all_latents:
+            return {k: v[idx] for k, v in self.values.items()}
+        return self._v(None)[idx]
+
+    def sample_indices(self, n: int, seed: int = 0) -> np.ndarray:
+        """``(n,)`` atom indices drawn i.i.d. with the posterior weights."""
+        rng = np.random.default_rng(seed)
+        return rng.choice(len(self.weights), size=int(n), p=self.weights)
+
+    def summary(self, prob: float = 0.94, bounds: dict[str, float] | None = None):
+        """A pandas table: one row per latent (mean, sd, HDI, and ``P(x < bound)``).
+
+        Args:
+            prob: HDI mass.
+            bounds: ``name -> b`` adds the column ``P(< b)`` (e.g. ``{"G": theta_min}``).
+
+        Returns:
+            A DataFrame indexed by latent; ``attrs`` hold the engine, the log evidence and
+            the weights' concentration under its honest name (``effective_grid_points``
+            for a grid: r_hat and ess of resampled grid atoms carry no information;
+            ``importance_ess`` for importance sampling).
+        """
+        import pandas as pd
+
+        rows = []
+        lo, hi = f"hdi_{100 * (1 - prob) / 2:g}%", f"hdi_{100 * (1 + prob) / 2:g}%"
+        for name in self.names:
+            a, b = self.hdi(prob, name)
+            row = {"latent": name, "mean": self.mean(name), "sd": self.sd(name), lo: a, hi: b}
+            if bounds and name in bounds:
+                row[f"P(<{bounds[name]:.4g})"] = self.prob_below(bounds[name] - 1e-9, name)
+            rows.append(row)
+        table = pd.DataFrame(rows).set_index("latent")
+        table.attrs.update(engine=self.engine, log_evidence=self.log_evidence)
+        table.attrs[self.concentration_name] = self.ess
+        return table
+
+    @property
+    def concentration_name(self) -> str:
+        """Name of :attr:`ess` for this engine (what ``1 / sum w^2`` means here)."""
+        return {
+            "grid": "effective_grid_points",
+            "importance": "importance_ess",
+            "svi": "num_guide_draws",
+        }[self.engine]
+
+    def to_inference_data(self, **kwargs: Any):
+        """arviz InferenceData (see :func:`goalbayes.diagnostics.to_inference_data`)."""
+        from goalbayes.diagnostics import to_inference_data
+
+        return to_inference_data(self, **kwargs)
+
+
+Posterior = GoalPosterior
