@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from goalbayes._validation import check_int, check_real
 from goalbayes.sim.dynamics import energy
 
 __all__ = [
@@ -61,8 +62,7 @@ def delay_embed(x: Any, lags: int) -> np.ndarray:
         ValueError: if ``x`` has rank < 2, ``lags < 1`` or ``lags > T``.
     """
     arr = _as_array(x, "x", 2)
-    if isinstance(lags, bool) or not isinstance(lags, (int, np.integer)) or lags < 1:
-        raise ValueError(f"lags must be an integer >= 1, got {lags!r}")
+    lags = check_int("lags", lags, min=1)
     t, d = arr.shape[-2], arr.shape[-1]
     if lags > t:
         raise ValueError(f"lags={lags} exceeds the series length T={t}")
@@ -83,12 +83,10 @@ def finite_difference(x: Any, order: int = 1, dt: float = 1.0) -> np.ndarray:
         ``(..., T - order)`` array.
     """
     arr = _as_array(x, "x", 1)
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
-        raise ValueError(f"order must be an integer >= 1, got {order!r}")
+    order = check_int("order", order, min=1)
     if arr.shape[-1] <= order:
         raise ValueError(f"a series of length {arr.shape[-1]} has no difference of order {order}")
-    if not np.isfinite(dt) or dt <= 0:
-        raise ValueError(f"dt must be > 0, got {dt}")
+    dt = check_real("dt", dt, min=0.0, closed="neither")
     return np.diff(arr, n=order, axis=-1) / dt**order
 
 
@@ -130,17 +128,14 @@ def spectral_peaks(
         ``(..., (T - w) // step + 1, num_peaks)`` frequencies in Hz, ``w = round(window/dt)``.
     """
     arr = _as_array(theta, "theta", 1)
-    if not np.isfinite(dt) or dt <= 0:
-        raise ValueError(f"dt must be > 0, got {dt}")
+    dt = check_real("dt", dt, min=0.0, closed="neither")
     w = int(round(window / dt))
     if w < 4 or w > arr.shape[-1]:
         raise ValueError(
             f"window={window} s is {w} samples; it needs 4 <= samples <= T={arr.shape[-1]}"
         )
-    if num_peaks < 1 or num_peaks > w // 2:
-        raise ValueError(f"num_peaks must be in [1, {w // 2}], got {num_peaks}")
-    if step < 1:
-        raise ValueError(f"step must be >= 1, got {step}")
+    num_peaks = check_int("num_peaks", num_peaks, min=1, max=w // 2)
+    step = check_int("step", step, min=1)
     frames = np.lib.stride_tricks.sliding_window_view(arr, w, axis=-1)[..., ::step, :]
     frames = frames - frames.mean(-1, keepdims=True)
     power = np.abs(np.fft.rfft(frames * np.hanning(w), axis=-1)) ** 2

@@ -41,7 +41,6 @@ Pure: no I/O; imports only the engine.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,6 +51,7 @@ import torch
 from pyro import poutine
 from pyro.infer import config_enumerate
 
+from goalbayes._validation import check_real
 from goalbayes.irl import (
     TabularMDP,
     TileCoding,
@@ -133,16 +133,12 @@ def goal_reward(
         infeasible region keeps its larger, unattainable values there).
     """
     g = _grid("goals", goals)
-    kappa = float(concentration)
-    if not math.isfinite(kappa) or kappa <= 0:
-        raise ValueError(f"concentration must be > 0, got {concentration!r}")
+    kappa = check_real("concentration", concentration, min=0.0, closed="neither")
     ang, vel = np.meshgrid(tiling.angle_centers, tiling.velocity_centers, indexing="ij")
     ang, vel = np.abs(ang.ravel()), vel.ravel()
     r = np.exp(kappa * (np.cos(ang[:, None] - g[None, :]) - 1.0))
     if velocity_scale is not None:
-        s = float(velocity_scale)
-        if not math.isfinite(s) or s <= 0:
-            raise ValueError(f"velocity_scale must be > 0 or None, got {velocity_scale!r}")
+        s = check_real("velocity_scale", velocity_scale, min=0.0, closed="neither")
         r = r * np.exp(-0.5 * (vel / s) ** 2)[:, None]
     feasible = ang > float(theta_min)
     if not feasible.any():
@@ -225,21 +221,19 @@ def goal_log_likelihood(
     lambdas = _grid("action_prior", action_prior)
     if not isinstance(trajectory, Trajectory) or trajectory.batched:
         raise ValueError("trajectory must be an unbatched Trajectory (num_trials, steps)")
-    if start_states not in ("uniform", "occupancy"):
-        raise ValueError(f"start_states must be 'uniform' or 'occupancy', got {start_states!r}")
     theta_min = float(trajectory.body.theta_min)
-    if mdp is None:
-        mdp = demonstration_mdp(
-            trajectory,
-            tiles=tiles,
-            every=every,
-            actions=actions,
-            num_actions=num_actions,
-            samples_per_tile=samples_per_tile,
-            start_states=start_states,
-            seed=seed,
-        )
-    elif mdp.tiling is None or mdp.action_values is None:
+    mdp = demonstration_mdp(
+        trajectory,
+        tiles=tiles,
+        every=every,
+        actions=actions,
+        num_actions=num_actions,
+        samples_per_tile=samples_per_tile,
+        start_states=start_states,
+        seed=seed,
+        mdp=mdp,
+    )
+    if mdp.action_values is None:
         raise ValueError("mdp must carry a tiling and action_values")
     acts = np.asarray(mdp.action_values)
     states, act_idx = observed_state_actions(trajectory, mdp.tiling, acts, every=every)

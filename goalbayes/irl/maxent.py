@@ -47,9 +47,9 @@ import scipy.optimize
 from goalbayes._validation import check_choice, check_int, check_real
 from goalbayes.irl.mdp import TabularMDP
 from goalbayes.irl.observations import empirical_visitation, trajectory_arrays
-from goalbayes.irl.pendulum_mdp import demonstration_mdp
+from goalbayes.irl.pendulum_mdp import START_STATES, demonstration_mdp
 from goalbayes.irl.policy import BACKUPS, check_vector, forward_visitation, soft_backward_pass
-from goalbayes.irl.tiles import TileCoding, tiles_pair
+from goalbayes.irl.tiles import TileCoding
 from goalbayes.sim import Trajectory
 
 __all__ = ["START_STATES", "IRLResult", "MaxEntResult", "fit_maxent_irl", "maxent_irl"]
@@ -343,9 +343,6 @@ class IRLResult:
         }
 
 
-START_STATES = ("occupancy", "uniform")
-
-
 def fit_maxent_irl(
     trajectory: Trajectory,
     *,
@@ -406,25 +403,19 @@ def fit_maxent_irl(
             bad options.
     """
     start = time.perf_counter()
-    tiles = tiles_pair(tiles)
     every = check_int("every", every, min=1)
-    check_choice("start_states", start_states, START_STATES)
-    th, om, tq = trajectory_arrays(trajectory)
-    if mdp is None:
-        mdp = demonstration_mdp(
-            trajectory,
-            tiles=tiles,
-            every=every,
-            actions=actions,
-            num_actions=num_actions,
-            samples_per_tile=samples_per_tile,
-            start_states=start_states,
-            seed=seed,
-        )
-    elif not isinstance(mdp, TabularMDP) or mdp.tiling is None:
-        raise ValueError("mdp must be a TabularMDP with a tiling")
-    elif mdp.tiling.tiles != tiles:
-        raise ValueError(f"mdp has tiles {mdp.tiling.tiles}, but tiles={tiles}")
+    mdp = demonstration_mdp(
+        trajectory,
+        tiles=tiles,
+        every=every,
+        actions=actions,
+        num_actions=num_actions,
+        samples_per_tile=samples_per_tile,
+        start_states=start_states,
+        seed=seed,
+        mdp=mdp,
+    )
+    th, om, _ = trajectory_arrays(trajectory)
     tiling = mdp.tiling
     states = tiling.index(th[:, ::every], om[:, ::every])
     f_emp, d0, n_win = empirical_visitation(states, tiling.num_tiles, horizon, stride)

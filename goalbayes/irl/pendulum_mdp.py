@@ -33,7 +33,7 @@ from goalbayes.irl.tiles import TileCoding, tiles_pair
 from goalbayes.sim import DTYPE, Pendulum, Trajectory, ZeroController
 from goalbayes.sim.dynamics import step, step_constants
 
-__all__ = ["build_pendulum_mdp", "default_actions", "demonstration_mdp"]
+__all__ = ["START_STATES", "build_pendulum_mdp", "default_actions", "demonstration_mdp"]
 
 
 def default_actions(torque: Any, num_actions: int = 9) -> np.ndarray:
@@ -192,6 +192,10 @@ def build_pendulum_mdp(
     )
 
 
+#: How the transitions' start states are drawn (see :func:`demonstration_mdp`).
+START_STATES = ("occupancy", "uniform")
+
+
 def demonstration_mdp(
     trajectory: Trajectory,
     *,
@@ -202,19 +206,40 @@ def demonstration_mdp(
     samples_per_tile: int = 32,
     start_states: str = "uniform",
     seed: int = 0,
+    mdp: TabularMDP | None = None,
 ) -> TabularMDP:
     """The tabular pendulum MDP of a demonstration's body (see :func:`build_pendulum_mdp`).
 
     Actions default to ``num_actions`` torques spanning the demonstration's observed
     control torques; ``start_states="occupancy"`` samples transitions from the
     demonstration's own states instead of uniformly inside each tile.
+
+    Args:
+        trajectory: Unbatched demonstration ``(num_trials, steps)``.
+        tiles, every, actions, num_actions, samples_per_tile, seed: As in
+            :func:`build_pendulum_mdp` (``tiles`` are the :class:`TileCoding`'s).
+        start_states: One of :data:`START_STATES`.
+        mdp: A prebuilt MDP to reuse: returned after checking that it has a tiling of
+            ``tiles``; ``actions``, ``samples_per_tile``, ``start_states`` and ``seed``
+            are then not used.
+
+    Returns:
+        The :class:`TabularMDP`.
     """
+    tiles = tiles_pair(tiles)
+    check_choice("start_states", start_states, START_STATES)
     th, om, tq = trajectory_arrays(trajectory)
+    if mdp is not None:
+        if not isinstance(mdp, TabularMDP) or mdp.tiling is None:
+            raise ValueError("mdp must be a TabularMDP with a tiling")
+        if mdp.tiling.tiles != tiles:
+            raise ValueError(f"mdp has tiles {mdp.tiling.tiles}, but tiles={tiles}")
+        return mdp
     acts = default_actions(tq, num_actions) if actions is None else validate_actions(actions)
     return build_pendulum_mdp(
         trajectory.body,
         acts,
-        tiling=TileCoding(tiles_pair(tiles)),
+        tiling=TileCoding(tiles),
         every=every,
         dt=trajectory.dt,
         samples_per_tile=samples_per_tile,

@@ -17,8 +17,9 @@ Conventions (docs/science.md §3):
 
 The rule is written once, in :func:`make_step`, over five primitives (``sin``, ``cos``,
 an elementwise ``select``, round-half-to-even and a conditional cosine), and instantiated
-for torch tensors (:func:`step`, used by the eager and compiled simulators and by the IRL's MDP) and for
-scalars (compiled by numba into :func:`numba_kernel`, the simulator's fast backend). Both
+for torch tensors (:func:`step`, used by the eager and compiled simulators and by the
+IRL's MDP) and for scalars (compiled by numba into :func:`numba_kernel`, the simulator's
+fast backend). Both
 perform the same operations in the same order; they can differ only in the last ulp of
 ``sin``/``cos`` (libm against SLEEF).
 """
@@ -179,6 +180,7 @@ def step_constants(body: Pendulum, controller: Controller, size: int = 1) -> Ste
 
 
 _NUMBA_KERNEL: list[Any] = []
+_scalar_step: Any = None  # the scalar step rule, compiled by numba_kernel()
 
 
 def numba_kernel() -> Callable[..., None]:
@@ -194,6 +196,7 @@ def numba_kernel() -> Callable[..., None]:
         ``(B, N, steps - 1)``, the constants ``(B,)``, the outputs ``(B, N, steps)``
         filled in place.
     """
+    global _scalar_step
     if _NUMBA_KERNEL:
         return _NUMBA_KERNEL[0]
     import numba
@@ -206,7 +209,9 @@ def numba_kernel() -> Callable[..., None]:
     def cos_where(condition, theta, other):  # pragma: no cover - compiled
         return math.cos(theta) if condition else other
 
-    scalar_step = numba.njit(inline="always")(
+    # A module global, not a closure variable: numba keys its disk cache on the pickled
+    # closure variables, and a dispatcher pickles differently in every process.
+    _scalar_step = numba.njit(inline="always")(
         make_step(math.sin, math.cos, select, round, cos_where)
     )
 
@@ -226,7 +231,7 @@ def numba_kernel() -> Callable[..., None]:
             th_out[b, j, 0] = th
             om_out[b, j, 0] = om
             for i in range(steps - 1):
-                th, om, cos, clamped = scalar_step(
+                th, om, cos, clamped = _scalar_step(
                     th,
                     om,
                     cos,

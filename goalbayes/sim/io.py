@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from goalbayes._validation import check_int
 from goalbayes.sim.body import EnergyController, Pendulum
 from goalbayes.sim.simulator import BYTES_PER_SAMPLE, check_step_size
 from goalbayes.sim.trajectory import Trajectory, _one_line, one_trial, read_npz
@@ -63,7 +64,7 @@ SPEED_FACTOR = 3.0
 #: The 99th percentile of ``|theta''|`` may be at most this many times
 #: ``g / l + 4 sqrt(4 g / l) g / l + 4 noise_std / (m l^2)`` (gravity, the energy
 #: controller at gain 1, and the noise), which covers every body-made acceleration.
-ACCEL_FACTOR = 10.0
+ACCEL_FACTOR = 3.0
 #: The candidate simulation used to state what a too-fine interval would cost.
 _CANDIDATE_EXAMPLE = (100, 60.0)  # trials, seconds
 
@@ -127,8 +128,8 @@ def _read_npz(path: Path, trial: int | None) -> tuple[np.ndarray, np.ndarray]:
                 f"{path}: theta holds {rows} series (shape {theta.shape}); pass trial=N "
                 f"(0 <= N < {rows}) to read one"
             )
-        k = 0 if trial is None else int(trial)
-        if isinstance(trial, bool) or not 0 <= k < rows:
+        k = 0 if trial is None else check_int("trial", trial)
+        if not 0 <= k < rows:
             raise ValueError(f"{path}: trial must be in [0, {rows}), got {trial!r}")
         return time, theta[k]
     if trial not in (None, 0):
@@ -147,7 +148,7 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
             names = [h.strip().lower() for h in header]
             missing = [k for k in ("time", "theta") if k not in names]
             if missing:
-                shown = _one_line(ValueError(repr(header)))[:80]
+                shown = _one_line(ValueError(repr(header)))[:80]  # a header may be huge
                 raise ValueError(
                     f"{path}: header must name the columns time and theta, got {shown}"
                 )
@@ -261,8 +262,7 @@ def check_plausible(
     except ValueError as exc:
         hint = " (are the times in milliseconds? time must be in seconds)" if dt >= 1.0 else ""
         raise ValueError(
-            f"{name}: sampling interval {dt:.3g} s is too coarse to simulate this body{hint}: "
-            f"{exc}"
+            f"{name}: sampling interval {dt:.3g} s is too coarse to simulate this body{hint}: {exc}"
         ) from None
     wrapped_speed = math.sqrt(4.0 * g / l_) if g > 0 else 1.0
     unwrapped = np.unwrap(th)

@@ -193,17 +193,18 @@ def check_step_size(body: Pendulum, controller: Controller, dt: float) -> None:
     ``dt sqrt(g / l) <= MAX_BODY_STEP`` (the body's time scale), ``dt gain 4 g / l <=
     MAX_CONTROL_STEP`` (the energy controller's relaxation) and ``dt noise_std / (m l^2)
     <= MAX_NOISE_KICK sqrt(g / l)`` (the noise's velocity kick per step), plus finite
-    ``m g l`` and ``1 / (m l^2)``.
+    ``m g l``, ``m l^2`` and ``1 / (m l^2)``.
 
     Raises:
         ValueError: naming the parameter and the largest ``dt`` (or value) that would do.
     """
     m, l_, g = (torch.as_tensor(v, dtype=DTYPE) for v in (body.mass, body.length, body.gravity))
     with np.errstate(all="ignore"):
-        mgl, inv_ml2 = m * g * l_, 1.0 / (m * l_ * l_)
-    if not (torch.isfinite(mgl).all() and torch.isfinite(inv_ml2).all()):
+        mgl, ml2 = m * g * l_, m * l_ * l_
+        inv_ml2 = 1.0 / ml2
+    if not all(torch.isfinite(x).all() for x in (mgl, ml2, inv_ml2)):
         raise ValueError(
-            "mass, length and gravity overflow in m g l or 1 / (m l^2); use SI values of a "
+            "mass, length and gravity overflow in m g l, m l^2 or 1 / (m l^2); use SI values of a "
             "physical pendulum (e.g. mass 1 kg, length 1 m)"
         )
     rate = torch.sqrt(g / l_)  # 1/s; 0 without gravity
@@ -245,18 +246,22 @@ def _memory_limit() -> int:
         return 4 << 30
 
 
-def _check_size(batch: int, num_trials: int, steps: int) -> None:
+def _check_size(batch: int, num_trials: int, steps: int, dt: float) -> None:
+    """Refuse, before allocating, a simulation that would not fit in memory."""
     need, limit = simulation_bytes(batch, num_trials, steps), _memory_limit()
     if need <= limit:
         return
-    per_trial = simulation_bytes(batch, 1, steps)
-    fit_trials = limit // per_trial if per_trial else 0
-    fit_steps = limit // max(simulation_bytes(batch, num_trials, 1), 1)
+    fit_trials = limit // simulation_bytes(batch, 1, steps)
+    fit_steps = limit // simulation_bytes(batch, num_trials, 1)
+    options = []
+    if fit_trials >= 1:
+        options.append(f"num_trials <= {fit_trials}")
+    if fit_steps >= 2:
+        options.append(f"duration <= {fit_steps * dt:.3g} s")
+    what = " or ".join(options) if options else "a smaller batch"
     raise ValueError(
         f"simulate would need about {need / 2**30:.3g} GiB ({batch} x {num_trials} trials x "
-        f"{steps} steps) but at most {limit / 2**30:.3g} GiB may be used here; "
-        f"at most {fit_trials} trials of this length, or {fit_steps} steps of "
-        f"{num_trials} trials, would fit"
+        f"{steps} steps) but at most {limit / 2**30:.3g} GiB may be used here; {what} would fit"
     )
 
 
@@ -351,7 +356,7 @@ def simulate(
     size = batch or 1
     check_step_size(body, controller, dt)
     steps = max(int(round(duration / dt)), 1)
-    _check_size(size, n, steps)
+    _check_size(size, n, steps, dt)
     p = step_constants(body, controller, size)
 
     u, sign, noise = _draw_trials(seed, first_trial, n, steps)

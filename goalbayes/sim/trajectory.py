@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from goalbayes._validation import check_int
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Param, Pendulum
 from goalbayes.sim.dynamics import energy, wrap_angle
 
@@ -149,8 +150,7 @@ class Trajectory:
         if len(index) != len(self.batch_shape):
             raise ValueError(f"index needs {len(self.batch_shape)} integers, got {index}")
         for i, (k, n) in enumerate(zip(index, self.batch_shape, strict=True)):
-            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not -n <= k < n:
-                raise ValueError(f"trial index {i} must be an integer in [0, {n}), got {k!r}")
+            check_int(f"trial index {i}", k, min=-n, max=n - 1)
         body, controller = self.body, self.controller
         if self.batched:
             b = index[0]
@@ -172,6 +172,8 @@ class Trajectory:
     def save(self, path: str | os.PathLike) -> Path:
         """Write an ``.npz`` file (no pickle) atomically; returns the path.
 
+        The file gets the permissions of an ordinary ``open()`` (``0666`` less the umask).
+
         Arrays ``time``, ``theta``, ``omega``, ``clamped`` and a JSON ``header`` with the
         body, the controller, ``dt`` and ``meta``.
         """
@@ -191,9 +193,12 @@ class Trajectory:
             "clamped": self.clamped.numpy(),
             "header": np.array(header),
         }
+        if path.is_dir():
+            raise ValueError(f"{path}: is a directory; give a file name ending in .npz")
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
         try:
+            os.fchmod(fd, 0o666 & ~_umask())  # an ordinary file's mode, not mkstemp's 0600
             with os.fdopen(fd, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
             os.replace(tmp, path)
@@ -319,8 +324,7 @@ def one_trial(
             f"{what} holds {count} trials (batch shape {shape}); pass trial=N (0 <= N < "
             f"{count}) to use one of them"
         )
-    if isinstance(trial, bool) or not isinstance(trial, (int, np.integer)):
-        raise ValueError(f"trial must be an integer, got {trial!r}")
+    trial = check_int("trial", trial)
     if not 0 <= trial < count:
         raise ValueError(f"trial must be in [0, {count}) for this {what}, got {trial}")
     index = np.unravel_index(int(trial), traj.batch_shape)
@@ -363,13 +367,23 @@ def read_npz(path: Path, names: tuple[str, ...], *, what: str = "NPZ file") -> d
                     f"{path}: not a {what} (missing array(s) {', '.join(missing)}; "
                     f"need {', '.join(names)})"
                 )
-            return {k: np.array(data[k]) for k in names}
+            out = {k: data[k] for k in names}
     except ValueError as exc:
         if str(exc).startswith(str(path)):
             raise
         raise ValueError(f"{path}: unreadable array ({_one_line(exc)})") from None
     except (OSError, EOFError, zipfile.BadZipFile, KeyError, zlib.error) as exc:
         raise ValueError(f"{path}: truncated or corrupt NPZ archive ({_one_line(exc)})") from None
+    for k, v in out.items():
+        if not isinstance(v, np.ndarray):  # numpy hands back the raw bytes of a non-.npy member
+            raise ValueError(f"{path}: member {k} is not a .npy array")
+    return out
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _one_line(exc: BaseException) -> str:

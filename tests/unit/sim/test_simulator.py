@@ -308,3 +308,35 @@ def test_torque_is_the_control_law_that_moved_the_state():
     predicted = om[:-1] + 0.01 * (mgl * torch.sin(th[:-1]) + f[:-1]) / ml2
     assert torch.allclose(predicted, om[1:], atol=1e-12)
     assert torch.all(simulate(body, ZeroController(), duration=1.0).torque == 0)
+
+
+def test_numba_kernel_cache_key_is_the_same_in_every_process():
+    # numba keys its disk cache on the pickled closure variables of the kernel; a
+    # dispatcher among them pickles differently in every process, so each process would
+    # recompile (about 4 s). Only modules may be closed over.
+    import types
+
+    from goalbayes.sim import dynamics
+
+    kernel = dynamics.numba_kernel()
+    cells = [c.cell_contents for c in kernel.py_func.__closure__ or ()]
+    assert all(isinstance(c, types.ModuleType) for c in cells), cells
+
+
+@pytest.mark.slow
+def test_numba_kernel_is_loaded_from_the_disk_cache():
+    # The kernel compiles once per machine; a fresh process must load it from numba's
+    # cache (a closure variable in the cache key once made every process recompile, ~4 s).
+    import subprocess
+    import sys
+
+    simulate(Pendulum(), ZeroController(), duration=0.1, backend="numba")  # writes the cache
+    code = (
+        "from goalbayes.sim import Pendulum, ZeroController, simulate, dynamics\n"
+        "simulate(Pendulum(), ZeroController(), duration=0.1, backend='numba')\n"
+        "k = dynamics.numba_kernel()\n"
+        "print(sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    hits, misses = (int(v) for v in out.stdout.split())
+    assert hits == 1 and misses == 0
