@@ -11,7 +11,7 @@ import pkgutil
 import sys
 from pathlib import Path
 
-from goalbayes.workflow.runs import atomic_write_json
+from goalbayes.workflow import atomic_write_json
 
 
 def main(argv: list[str] | None = None) -> int:

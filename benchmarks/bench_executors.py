@@ -19,15 +19,15 @@ import time
 import numpy as np
 
 from goalbayes.experiments import fig10_completion
-from goalbayes.experiments._completion import Timer, counts_cell, demo_likelihood
+from goalbayes.symbols.completion import completion_cells, counts_cell, demo_likelihood
+from goalbayes.workflow import RunDir, Timer
 from goalbayes.workflow.executors import DaskExecutor, ProcessExecutor, SerialExecutor
-from goalbayes.workflow.runs import RunDir
 
 
 def _time_grid(executor, likelihood, config) -> tuple[float, dict]:
     with tempfile.TemporaryDirectory() as tmp:
         run = RunDir(tmp, executor=executor, progress=False)
-        cells = fig10_completion.grid_cells(config, run)
+        cells = completion_cells(config, run.cache)
         t = time.perf_counter()
         results = run.grid(counts_cell, likelihood, cells, name="bench")
         return time.perf_counter() - t, {k: v["counts"] for k, v in results.items()}

@@ -7,12 +7,17 @@ Commands (``goalbayes COMMAND --help`` for each):
 - ``list``: the experiments, one line each.
 - ``run EXPERIMENT``: one experiment; its grid cells run serially, on a local process pool
   or on a Dask cluster; a killed run started again with the same command resumes.
-- ``config EXPERIMENT``: print an experiment's default config as TOML.
+- ``config EXPERIMENT``: print an experiment's config as TOML, each key with its comment.
 - ``reproduce``: every paper figure, then ``report.md`` (our numbers beside the paper's).
-- ``compare RUN_DIR...``: the arviz comparison table of saved runs' InferenceData.
+- ``compare RUN_DIR...``: the model comparison table of saved runs' InferenceData.
 
 Bad input (unknown experiment, missing or malformed config or data file, unwritable
-output) ends with a one-line ``error: ...`` on stderr and exit code 2, never a traceback.
+output, bad options) ends with a one-line ``error: ...`` on stderr and exit code 2, never
+a traceback; Ctrl-C ends with exit code 130 and the same command resumes.
+
+Only the standard library and the light workflow modules are imported up front; the
+numerical stack (torch, Pyro, arviz) loads when a command needs it, so ``--help`` and
+``list`` are quick.
 """
 
 from __future__ import annotations
@@ -20,20 +25,35 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import importlib
-import json
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
-from goalbayes.workflow.runs import ConfigError, _jsonable, execute, load_config, toml_from_config
+from goalbayes._validation import check_int, check_real
+from goalbayes.workflow.config import ConfigError, load_config, toml_from_config
+from goalbayes.workflow.files import FIGURE_FORMATS
 
 #: The experiment ``goalbayes demo`` runs.
 DEMO_EXPERIMENT = "goal_posterior"
 #: The module ``goalbayes infer`` runs (an experiment with an observation-path field).
 INFER_MODULE = "goalbayes.experiments.goal_posterior"
-#: Config fields of :data:`INFER_MODULE` that ``infer``'s options set (first match wins).
+#: Config fields of :data:`INFER_MODULE` that ``infer``'s path sets (first match wins).
 INFER_PATH_FIELDS = ("observed_path", "observation_path", "data_path", "path")
+#: ``infer`` option -> config fields it sets (first one the config has).
+INFER_OPTIONS: dict[str, tuple[str, ...]] = {
+    "theta_min": ("theta_min",),
+    "engine": ("engine",),
+    "noise_std": ("noise_std",),
+    "mass": ("observed_mass", "demo_mass", "mass"),
+    "length": ("observed_length", "demo_length", "length"),
+    "dt": ("dt",),
+    "trial": ("trial", "observed_trial"),
+}
+#: Columns of ``compare``'s table a user reads, in this order.
+COMPARE_COLUMNS = ("elpd_loo", "elpd_diff", "weight", "se", "dse", "warning")
+#: Rows of the headline table ``run`` prints.
+HEADLINE_ROWS = 12
 
 _DEFAULT_CACHE = "runs/.cache"
 
@@ -42,25 +62,36 @@ class CliError(Exception):
     """A user error: printed as one line, exit code 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one ``error: ...`` line (exit 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        text = " ".join(message.split())
+        self.exit(2, f"error: {self.prog.split(' ', 1)[-1]}: {text}\n")
+
+
 # --------------------------------------------------------------------------- helpers
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
+def _argument(kind: type, check, **bounds: Any):
+    """An argparse ``type``: parse the text as ``kind``, then check it with a
+    :mod:`goalbayes._validation` helper (its message becomes argparse's)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        try:
+            return check("value", value, **bounds)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return parse
 
 
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
+_positive_int = _argument(int, check_int, min=1)
+_nonnegative_int = _argument(int, check_int, min=0)
+_positive_float = _argument(float, check_real, min=0.0, closed="neither")
+_nonnegative_float = _argument(float, check_real, min=0.0)
 
 
 def _experiments() -> dict[str, str]:
@@ -96,6 +127,8 @@ def _cache(args: argparse.Namespace):
     from goalbayes.workflow.cache import Cache
 
     root = getattr(args, "cache_dir", None) or os.environ.get("GOALBAYES_CACHE_DIR", _DEFAULT_CACHE)
+    if not str(root).strip():
+        raise CliError("the cache directory must not be empty (use --no-cache)")
     return Cache(root)
 
 
@@ -115,7 +148,15 @@ def _progress(args: argparse.Namespace) -> bool | None:
     return False if getattr(args, "no_progress", False) else None
 
 
+def _check_out(out: Any) -> None:
+    if out is not None and not str(out).strip():
+        raise CliError("--out must name a directory, not an empty string")
+
+
 def _run_module(module, cfg, args: argparse.Namespace, out, executor=None) -> tuple[Any, dict]:
+    from goalbayes.workflow.runner import execute
+
+    _check_out(out)
     return execute(
         module.NAME,
         module.main,
@@ -125,19 +166,53 @@ def _run_module(module, cfg, args: argparse.Namespace, out, executor=None) -> tu
         cache=_cache(args),
         progress=_progress(args),
         fresh=getattr(args, "fresh", False),
+        figure_format=getattr(args, "format", None),
+        dpi=getattr(args, "dpi", None),
     )
 
 
-def _print_result(run, summary: dict) -> None:
-    """Print the run's human-readable tables when it wrote any, else its summary JSON."""
+def _scalar_rows(summary: Any, limit: int = HEADLINE_ROWS) -> list[tuple[str, str]]:
+    """``(key path, value)`` of the first numbers of a summary (timings left out)."""
+    rows: list[tuple[str, str]] = []
+    stack: list[tuple[str, Any]] = [("", summary)]
+    while stack and len(rows) < limit:
+        prefix, node = stack.pop(0)
+        if isinstance(node, dict):
+            items = [(f"{prefix}.{k}" if prefix else str(k), v) for k, v in node.items()]
+            stack[:0] = [(p, v) for p, v in items if "timing" not in p]
+        elif isinstance(node, (int, float)) and not isinstance(node, bool):
+            rows.append((prefix, f"{node:.4g}" if isinstance(node, float) else str(node)))
+    return rows
+
+
+def headline(module, summary: dict) -> list[tuple[str, str]]:
+    """The headline numbers of a run: the experiment's ``report_rows`` (quantity, ours),
+    else the first numbers of its summary."""
+    rows_of = getattr(module, "report_rows", None)
+    if rows_of is not None:
+        try:
+            return [(str(q), str(ours)) for q, _paper, ours in rows_of(summary)]
+        except (KeyError, TypeError, ValueError):
+            pass
+    return _scalar_rows(summary)
+
+
+def _print_result(run, summary: dict, module=None) -> None:
+    """Print the run's human-readable tables (or a short table of its headline numbers),
+    then where its files are; the full summary stays in ``summary.json``."""
     tables = [run.path / n for n in ("summary_table.txt", "compare.txt")]
     tables = [p for p in tables if p.exists()]
     if tables:
         for p in tables:
             print(p.read_text(encoding="utf-8").rstrip() + "\n")
-        print(f"summary: {run.path / 'summary.json'}")
     else:
-        print(json.dumps(_jsonable(summary), indent=2, sort_keys=True))
+        rows = headline(module, summary)
+        if rows:
+            width = max(len(q) for q, _ in rows)
+            for q, v in rows:
+                print(f"{q:<{width}}  {v}")
+            print()
+    print(f"summary: {run.path / 'summary.json'}")
     print(f"run directory: {run.path}")
 
 
@@ -153,9 +228,10 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _run(name: str, args: argparse.Namespace) -> int:
     module = _module(name)
     cfg = _config(module, args)
+    _check_out(args.out)
     with _executor(args) as executor:
         run, summary = _run_module(module, cfg, args, args.out, executor)
-    _print_result(run, summary)
+    _print_result(run, summary, module)
     return 0
 
 
@@ -170,11 +246,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_config(args: argparse.Namespace) -> int:
     module = _module(args.experiment)
     cfg = _config(module, args)
+    if args.config:
+        kind = f"Config from {args.config}" + (", smoke variant" if args.smoke else "")
+    else:
+        kind = "Smoke config" if args.smoke else "Default config"
+    flags = " --smoke" if args.smoke else ""
     header = (
         f"{module.NAME}: {module.DESCRIPTION}\n"
-        f"Default config; regenerate with `goalbayes config {module.NAME}`."
+        f"{kind}; regenerate with `goalbayes config {module.NAME}{flags}`."
     )
-    sys.stdout.write(toml_from_config(cfg, header=header))
+    sys.stdout.write(toml_from_config(cfg, header=header, comments=not args.bare))
     return 0
 
 
@@ -188,6 +269,8 @@ def _cmd_infer(args: argparse.Namespace) -> int:
             ) from None
         raise
     path = Path(args.path)
+    if path.is_dir():
+        raise CliError(f"data file {path} is a directory, not a file")
     if not path.is_file():
         raise CliError(f"data file {path} does not exist")
     fields = {f.name for f in dataclasses.fields(module.Config)}
@@ -195,15 +278,18 @@ def _cmd_infer(args: argparse.Namespace) -> int:
     if path_field is None:
         raise CliError(f"{INFER_MODULE}.Config has no observation-path field")
     overrides: dict[str, Any] = {path_field: str(path)}
-    for option, field in (("theta_min", "theta_min"), ("engine", "engine")):
+    for option, candidates in INFER_OPTIONS.items():
         value = getattr(args, option)
-        if value is not None:
-            if field not in fields:
-                raise CliError(f"{INFER_MODULE}.Config has no field {field!r}")
-            overrides[field] = value
+        if value is None:
+            continue
+        field = next((f for f in candidates if f in fields), None)
+        if field is None:
+            flag = "--" + option.replace("_", "-")
+            raise CliError(f"{flag} is not supported by {INFER_MODULE} (no config field)")
+        overrides[field] = value
     cfg = _config(module, args, **overrides)
     run, summary = _run_module(module, cfg, args, args.out)
-    _print_result(run, summary)
+    _print_result(run, summary, module)
     return 0
 
 
@@ -219,27 +305,52 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
                 f"unknown paper experiment(s) {', '.join(unknown)}; known: {', '.join(names)}"
             )
         names = [n for n in names if n in wanted]
+    _check_out(args.out)
     out = Path(args.out or ("runs/reproduce-smoke" if args.smoke else "runs/reproduce"))
     status: dict[str, str] = {}
+    modules = []
     with _executor(args) as executor:
         for name in names:
             print(f"== {name}", file=sys.stderr, flush=True)
             module = _module(name)
             cfg = _config(module, args)
-            run, _ = _run_module(module, cfg, args, out / name, executor)
+            _run_module(module, cfg, args, out / name, executor)
             status[name] = "done"
-    report = write_report(out, names, smoke=args.smoke, status=status)
+            modules.append(module)
+    report = write_report(out, modules, smoke=args.smoke, status=status)
     print(f"report: {report}")
     return 0
 
 
-def _cmd_compare(args: argparse.Namespace) -> int:
+def _compare_table(files: list[tuple[str, Path]]):
+    try:
+        import arviz as az
+    except ImportError:
+        raise CliError("goalbayes compare needs arviz (pip install arviz)") from None
     models: dict[str, Any] = {}
+    for label, f in files:
+        if label in models:
+            label = str(f)
+        try:
+            models[label] = az.from_netcdf(str(f))
+        except Exception as exc:  # noqa: BLE001 - any unreadable file is a user error
+            raise CliError(f"cannot read {f}: {type(exc).__name__}: {exc}") from None
+    from goalbayes import diagnostics
+
+    compare = getattr(diagnostics, "compare_saved", None) or diagnostics.compare
+    try:
+        return compare(models)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CliError(f"cannot compare these runs: {exc}") from None
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
     files: list[tuple[str, Path]] = []
     for d in args.run_dirs:
         d = Path(d)
         if not d.is_dir():
-            raise CliError(f"run directory {d} does not exist")
+            what = "is not a directory" if d.exists() else "does not exist"
+            raise CliError(f"run directory {d} {what}")
         found = sorted(d.glob("*.nc"))
         if not found:
             raise CliError(f"run directory {d} holds no saved InferenceData (*.nc)")
@@ -248,43 +359,27 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             files.append((label, f))
     if len(files) < 2:
         raise CliError("compare needs at least two saved InferenceData (*.nc) files")
-    try:
-        import arviz as az
-    except ImportError:
-        raise CliError("goalbayes compare needs arviz (pip install arviz)") from None
-    for label, f in files:
-        if label in models:
-            label = str(f)
-        try:
-            models[label] = az.from_netcdf(str(f))
-        except Exception as exc:  # noqa: BLE001 - any unreadable file is a user error
-            raise CliError(f"cannot read {f}: {type(exc).__name__}: {exc}") from None
-    try:
-        from goalbayes.diagnostics import compare
-    except ImportError:
-        compare = None
-    try:
-        if compare is not None:
-            table = compare(models)
-        else:  # pragma: no cover - diagnostics.py exists
-            table = az.compare(models, ic="loo")
-    except (KeyError, TypeError, ValueError) as exc:
-        raise CliError(f"cannot compare these runs: {exc}") from None
-    import pandas as pd
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        if not str(args.out).strip():
+            raise CliError("--out must name a file, not an empty string")
+        if out.is_dir():
+            raise CliError(f"--out {out} is a directory; name a file such as {out / 'cmp.csv'}")
+    table = _compare_table(files)
+    columns = [c for c in COMPARE_COLUMNS if c in table.columns]
+    print((table[columns] if columns else table).to_string())
+    if out is not None:
+        from goalbayes.workflow.files import atomic_write_text
 
-    with pd.option_context("display.width", 160, "display.max_columns", 20):
-        print(table.to_string())
-    if args.out:
-        from goalbayes.workflow.runs import atomic_write_text
-
-        atomic_write_text(args.out, table.to_csv())
-        print(f"table: {args.out}")
+        atomic_write_text(out, table.to_csv())
+        print(f"table: {out}")
     return 0
 
 
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    """The ``goalbayes`` argument parser (errors are one line, exit code 2)."""
+    parser = _Parser(
         prog="goalbayes",
         description=(
             "Infer the goal behind an observed (possibly failed) action; run and "
@@ -324,6 +419,14 @@ def build_parser() -> argparse.ArgumentParser:
         )
         g.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
         g.add_argument("--no-progress", action="store_true", help="no progress bar")
+        g.add_argument(
+            "--format",
+            choices=FIGURE_FORMATS,
+            help="figure format (default png)",
+        )
+        g.add_argument(
+            "--dpi", type=_positive_float, metavar="N", help="raster figure resolution (120)"
+        )
 
     def executor_options(p: argparse.ArgumentParser) -> None:
         g = p.add_argument_group("executor options (same seed, same numbers with every one)")
@@ -356,10 +459,21 @@ def build_parser() -> argparse.ArgumentParser:
         "infer",
         help="goal posterior of an observed angle series",
         description="Infer the goal G behind an observed pendulum angle series (CSV with "
-        "time and theta columns, or NPZ with time and theta arrays).",
+        "time (s) and theta (rad) columns, or NPZ with time and theta arrays, or a file "
+        "saved by Trajectory.save).",
     )
     p.add_argument("path", metavar="PATH", help="the observed series (.csv or .npz)")
-    p.add_argument("--theta-min", type=float, metavar="X", help="the actor's bound (rad)")
+    g = p.add_argument_group("the observed body")
+    g.add_argument("--theta-min", type=_nonnegative_float, metavar="X", help="its bound (rad)")
+    g.add_argument("--noise-std", type=_nonnegative_float, metavar="X", help="its motor noise")
+    g.add_argument("--mass", type=_positive_float, metavar="KG", help="its mass")
+    g.add_argument("--length", type=_positive_float, metavar="M", help="its length")
+    g.add_argument(
+        "--dt", type=_positive_float, metavar="S", help="simulation step of the candidates (s)"
+    )
+    g.add_argument(
+        "--trial", type=_nonnegative_int, metavar="N", help="which trial of a multi-trial file"
+    )
     p.add_argument(
         "--engine", choices=("grid", "svi", "importance"), help="inference engine (default grid)"
     )
@@ -383,13 +497,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "config",
         help="print an experiment's default config as TOML",
-        description="Print an experiment's effective config as TOML (a starting point for "
-        "--config; experiments/configs/NAME.toml is this output).",
+        description="Print an experiment's effective config as TOML, each key under its "
+        "one-line description (a starting point for --config).",
     )
     p.add_argument("experiment", metavar="EXPERIMENT")
     p.add_argument("--smoke", action="store_true", help="the smoke variant")
     p.add_argument("--config", metavar="FILE.toml", help="start from this config")
     p.add_argument("--seed", type=_nonnegative_int, metavar="N")
+    p.add_argument("--bare", action="store_true", help="no comment above each key")
     p.set_defaults(func=_cmd_config)
 
     p = sub.add_parser(
@@ -406,14 +521,30 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "compare",
-        help="arviz comparison table of saved runs",
-        description="Compare saved runs by PSIS-LOO (arviz.compare) from the InferenceData "
-        "(*.nc) in each run directory.",
+        help="model comparison table of saved runs",
+        description="Compare saved runs of the same observed data by their expected log "
+        "predictive density (exact LOO for grid posteriors) from the InferenceData (*.nc) "
+        "in each run directory.",
     )
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     p.add_argument("--out", metavar="FILE.csv", help="also write the table as CSV")
     p.set_defaults(func=_cmd_compare)
     return parser
+
+
+def _os_message(exc: OSError) -> str:
+    """One line for an OSError, naming the file the user gave (never a temporary)."""
+    name = exc.filename2 or exc.filename
+    reason = exc.strerror or str(exc)
+    if isinstance(exc, IsADirectoryError):
+        reason = "is a directory, not a file"
+    elif isinstance(exc, NotADirectoryError):
+        reason = "a part of the path is not a directory"
+    elif isinstance(exc, PermissionError):
+        reason = "permission denied"
+    elif isinstance(exc, FileNotFoundError):
+        reason = "does not exist"
+    return f"{name}: {reason}" if name else reason
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -424,7 +555,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted (run the same command again to resume)", file=sys.stderr)
         return 130
-    except (CliError, ConfigError, ValueError, OSError, ImportError) as exc:
+    except MemoryError:
+        print("error: out of memory; use a smaller config (see --smoke)", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"error: {' '.join(_os_message(exc).split())}", file=sys.stderr)
+        return 2
+    except (CliError, ConfigError, ValueError, ImportError) as exc:
         message = " ".join(str(exc).split()) or type(exc).__name__
         print(f"error: {message}", file=sys.stderr)
         return 2

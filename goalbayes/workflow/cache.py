@@ -1,11 +1,17 @@
-"""A content-addressed on-disk cache keyed by a hash of the config that produced a value.
+"""A content-addressed on-disk cache keyed by a hash of the settings that produced a value
+(docs/design.md §2).
 
 ``Cache(root).get_or_compute("likelihood", fields, compute)`` returns the value stored
-under ``root/likelihood/<hash(fields)>.pkl`` or computes, stores (atomically) and returns
-it. ``fields`` must hold *every* setting that determines the value (plus a ``version``
-string when the code that computes it changes meaning), so a changed parameter misses the
-cache. Values are pickled; a corrupt or unreadable entry counts as a miss and is
-overwritten. Concurrent writers of one key are safe (temporary file + rename).
+under ``root/likelihood/<hash(fields)>.npz`` or computes, stores (atomically) and returns
+it. ``fields`` must hold *every* setting that determines the value (plus a
+:func:`source_digest` of the code that computes it), so a changed parameter or an edited
+engine misses the cache.
+
+Values are stored without pickle (:mod:`goalbayes.workflow.codec`: a JSON tree and raw
+arrays in one ``.npz`` read with ``allow_pickle=False``), so a file planted in the cache
+cannot run code. An entry that does not parse, does not decode or was stored for other
+fields is a miss (and is overwritten). Concurrent writers of one key are safe (temporary
+file + rename).
 """
 
 from __future__ import annotations
@@ -13,52 +19,88 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import pickle
 import types
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
-from goalbayes.workflow.runs import _jsonable, atomic_write_bytes, atomic_write_json
+import numpy as np
 
-__all__ = ["Cache", "cached", "config_hash", "source_digest"]
+from goalbayes.workflow.codec import CodecError, decode, encode
+from goalbayes.workflow.config import config_hash
+from goalbayes.workflow.files import (
+    atomic_write_bytes,
+    atomic_write_json,
+    npz_bytes,
+    read_npz,
+    to_jsonable,
+)
+
+__all__ = ["FORMAT", "Cache", "cached", "config_hash", "source_digest"]
 
 T = TypeVar("T")
 
-
-def config_hash(fields: Mapping[str, Any], length: int = 16) -> str:
-    """A stable hex digest of a mapping (canonical JSON: sorted keys, numpy/paths converted).
-
-    Floats are hashed by their shortest round-trip repr, so ``0.1`` and ``0.1000001``
-    differ while ``1`` and ``1.0`` are kept apart by JSON (``1`` vs ``1.0``).
-    """
-    text = json.dumps(_jsonable(dict(fields)), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:length]
-
+#: Format tag of a cache entry (a change of the storage layout misses old entries).
+FORMAT = "goalbayes-cache/2"
+_META = "__meta__"
 
 _SOURCE_DIGESTS: dict[str, str] = {}
 
 
+def _file_digest(path: Path) -> str:
+    key = str(path)
+    if key not in _SOURCE_DIGESTS:
+        try:
+            _SOURCE_DIGESTS[key] = hashlib.sha256(path.read_bytes()).hexdigest()
+        except OSError:
+            _SOURCE_DIGESTS[key] = path.name
+    return _SOURCE_DIGESTS[key]
+
+
+def _source_files(mod: types.ModuleType) -> list[Path]:
+    """The ``.py`` files of a module, or every ``.py`` file below a package (sorted)."""
+    locations = getattr(mod, "__path__", None)
+    if locations is not None:  # a package: all of its source files
+        files: set[Path] = set()
+        for loc in locations:
+            files.update(p for p in Path(loc).rglob("*.py") if "__pycache__" not in p.parts)
+        return sorted(files)
+    path = getattr(mod, "__file__", None)
+    return [Path(path)] if path else []
+
+
 def source_digest(*modules: types.ModuleType) -> str:
-    """A digest of the source files of ``modules``: put it in a key's fields so that an
-    edit of the code that computes a value misses the cache."""
+    """A digest of the source of ``modules``: put it in a key's fields so that an edit of
+    the code that computes a value misses the cache.
+
+    Args:
+        *modules: Modules (their file) or packages (every ``.py`` file below them, in
+            sorted order, each with its path relative to the package).
+
+    Returns:
+        16 hex digits.
+    """
     h = hashlib.sha256()
     for mod in modules:
-        path = getattr(mod, "__file__", None)
-        if path is None:
+        files = _source_files(mod)
+        if not files:
             h.update(mod.__name__.encode())
             continue
-        if path not in _SOURCE_DIGESTS:
-            try:
-                _SOURCE_DIGESTS[path] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-            except OSError:
-                _SOURCE_DIGESTS[path] = mod.__name__
-        h.update(_SOURCE_DIGESTS[path].encode())
+        is_package = hasattr(mod, "__path__")
+        for path in files:
+            if is_package:
+                h.update(f"{mod.__name__}/{path.name}".encode())
+            h.update(_file_digest(path).encode())
     return h.hexdigest()[:16]
 
 
 class Cache:
-    """A directory of pickled values, one sub-folder per namespace.
+    """A directory of stored values, one sub-folder per namespace.
+
+    A :class:`Cache` is small and picklable (its root and counters), so grid cells can carry
+    it to workers, look values up with :meth:`lookup`, and report back whether they hit;
+    the main process then counts those with :meth:`record` (or
+    :meth:`goalbayes.workflow.rundir.RunDir.record_cache_hits`).
 
     Args:
         root: The cache directory (created on first write).
@@ -73,42 +115,86 @@ class Cache:
         self.misses: dict[str, int] = {}
 
     def path(self, namespace: str, fields: Mapping[str, Any]) -> Path:
-        return self.root / namespace / f"{config_hash(fields)}.pkl"
+        """The entry file of ``fields`` in ``namespace``."""
+        return self.root / namespace / f"{config_hash(fields)}.npz"
 
     def get(self, namespace: str, fields: Mapping[str, Any]) -> tuple[bool, Any]:
-        """``(True, value)`` on a hit, ``(False, None)`` on a miss."""
+        """``(True, value)`` on a hit, ``(False, None)`` on a miss (including an entry
+        that does not parse, decode, or match ``fields``)."""
         p = self.path(namespace, fields)
         try:
-            with open(p, "rb") as fh:
-                return True, pickle.load(fh)
-        except FileNotFoundError:
+            arrays = read_npz(p)
+        except (OSError, ValueError):
             return False, None
-        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+        meta_array = arrays.pop(_META, None)
+        if meta_array is None or meta_array.dtype.kind != "U" or meta_array.ndim != 0:
+            return False, None
+        try:
+            meta = json.loads(str(meta_array[()]))
+            if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+                return False, None
+            if meta.get("fields") != json.loads(json.dumps(to_jsonable(dict(fields)))):
+                return False, None
+            return True, decode(meta.get("value"), arrays)
+        except (ValueError, RecursionError):
             return False, None
 
     def put(self, namespace: str, fields: Mapping[str, Any], value: Any) -> Path:
-        """Store ``value`` (and, beside it, the fields as JSON for humans)."""
+        """Store ``value`` (and, beside it, the fields as JSON for humans).
+
+        Raises:
+            CodecError: ``value`` holds something that cannot be stored without pickle.
+            OSError: The cache cannot be written.
+        """
+        tree, arrays = encode(value)
+        if _META in arrays:  # pragma: no cover - the encoder names arrays a0, a1, ...
+            raise CodecError(f"array name {_META} is reserved")
+        meta = {"format": FORMAT, "fields": to_jsonable(dict(fields)), "value": tree}
         p = self.path(namespace, fields)
-        atomic_write_bytes(p, pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL))
+        payload = {**arrays, _META: np.array(json.dumps(meta, sort_keys=True))}
+        atomic_write_bytes(p, npz_bytes(payload))
         atomic_write_json(p.with_suffix(".json"), dict(fields))
         return p
+
+    def lookup(
+        self, namespace: str, fields: Mapping[str, Any], compute: Callable[[], T]
+    ) -> tuple[T, bool]:
+        """``(value, hit)``: the stored value, or ``compute()`` stored for next time.
+
+        Does not count (safe in a worker process); count with :meth:`record`. A value that
+        cannot be stored (read-only or full cache, unsupported type) is returned all the
+        same.
+        """
+        hit, value = self.get(namespace, fields)
+        if hit:
+            return value, True
+        value = compute()
+        try:
+            self.put(namespace, fields, value)
+        except (OSError, CodecError):  # a cache that cannot store must not fail the run
+            pass
+        return value, False
+
+    def record(self, namespace: str, hit: bool) -> None:
+        """Count one lookup of ``namespace`` (made here or in a worker)."""
+        counter = self.hits if hit else self.misses
+        counter[namespace] = counter.get(namespace, 0) + 1
+
+    def record_many(self, namespace: str, hits: Iterable[bool]) -> None:
+        """Count several lookups (see :meth:`record`)."""
+        for hit in hits:
+            self.record(namespace, bool(hit))
 
     def get_or_compute(
         self, namespace: str, fields: Mapping[str, Any], compute: Callable[[], T]
     ) -> T:
-        hit, value = self.get(namespace, fields)
-        if hit:
-            self.hits[namespace] = self.hits.get(namespace, 0) + 1
-            return value
-        self.misses[namespace] = self.misses.get(namespace, 0) + 1
-        value = compute()
-        try:
-            self.put(namespace, fields, value)
-        except OSError:  # a read-only or full cache must not fail the run
-            pass
+        """:meth:`lookup`, counted."""
+        value, hit = self.lookup(namespace, fields, compute)
+        self.record(namespace, hit)
         return value
 
     def stats(self) -> dict[str, Any]:
+        """``{"root", "hits", "misses"}`` of this process."""
         return {"root": str(self.root), "hits": dict(self.hits), "misses": dict(self.misses)}
 
     def __repr__(self) -> str:

@@ -14,7 +14,7 @@ own arguments and seeds only; results are keyed, never ordered by completion):
   (broadcast) once per grid.
 
 Workers are limited to one thread each (OpenMP/MKL/OpenBLAS and torch), so ``N`` workers
-use ``N`` cores. :class:`Progress` draws a progress bar with an ETA on a terminal and is
+use ``N`` cores. :func:`progress_bar` draws a progress bar with an ETA on a terminal and is
 silent otherwise.
 """
 
@@ -24,7 +24,9 @@ import concurrent.futures as cf
 import multiprocessing as mp
 import os
 import pickle
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, TextIO
@@ -34,10 +36,10 @@ __all__ = [
     "DaskExecutor",
     "Executor",
     "ProcessExecutor",
-    "Progress",
     "SerialExecutor",
     "limit_threads",
     "make_executor",
+    "progress_bar",
 ]
 
 #: Names accepted by :func:`make_executor` (and ``goalbayes run --executor``).
@@ -47,15 +49,17 @@ _THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "N
 
 
 def limit_threads(n: int = 1) -> None:
-    """Limit this process to ``n`` compute threads (env vars, torch, numba if loaded)."""
+    """Limit this process to ``n`` compute threads (environment variables, so also for
+    libraries imported later; torch and numba directly if already loaded)."""
     for var in _THREAD_VARS:
         os.environ[var] = str(n)
-    try:
-        import torch
-
-        torch.set_num_threads(n)
-    except (ImportError, RuntimeError):  # pragma: no cover - torch is a dependency
-        pass
+    # torch reads OMP_NUM_THREADS when imported; one already imported is told directly
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        try:
+            torch.set_num_threads(n)
+        except RuntimeError:  # pragma: no cover
+            pass
     numba = sys.modules.get("numba")
     if numba is not None:
         try:
@@ -65,77 +69,42 @@ def limit_threads(n: int = 1) -> None:
 
 
 # --------------------------------------------------------------------------- progress
-def _clock(seconds: float) -> str:
-    seconds = int(round(max(seconds, 0.0)))
-    h, rem = divmod(seconds, 3600)
-    m, s = divmod(rem, 60)
-    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
-
-
-class Progress:
-    """A one-line progress bar with elapsed time and ETA, drawn only on a terminal.
+def progress_bar(
+    total: int,
+    desc: str = "",
+    *,
+    stream: TextIO | None = None,
+    enabled: bool | None = None,
+    initial: int = 0,
+) -> Any:
+    """A :mod:`tqdm` progress bar with elapsed time and ETA, drawn only on a terminal.
 
     Args:
         total: Number of cells.
         desc: Label in front of the bar.
         stream: Where to draw (default ``sys.stderr``).
         enabled: Force on/off; default: on iff ``stream`` is a terminal.
-        initial: Cells already done (resumed) -- they do not count towards the ETA rate.
+        initial: Cells already done (resumed); they do not count towards the ETA rate.
+
+    Returns:
+        A ``tqdm`` bar (a context manager with ``update(n)``).
     """
+    from tqdm import tqdm
 
-    def __init__(
-        self,
-        total: int,
-        desc: str = "",
-        *,
-        stream: TextIO | None = None,
-        enabled: bool | None = None,
-        initial: int = 0,
-        width: int = 28,
-    ) -> None:
-        self.total = int(total)
-        self.desc = desc
-        self.stream = sys.stderr if stream is None else stream
-        if enabled is None:
-            isatty = getattr(self.stream, "isatty", None)
-            enabled = bool(isatty and isatty())
-        self.enabled = enabled and self.total > 0
-        self.done = self.initial = int(initial)
-        self.width = width
-        self.start = time.perf_counter()
-        self._last = 0.0
-        self._draw(force=True)
-
-    def line(self) -> str:
-        """The current bar text (also used by tests)."""
-        frac = self.done / self.total if self.total else 1.0
-        filled = int(round(frac * self.width))
-        elapsed = time.perf_counter() - self.start
-        new = self.done - self.initial
-        remaining = self.total - self.done
-        eta = _clock(elapsed / new * remaining) if new > 0 else "--:--"
-        bar = "#" * filled + "." * (self.width - filled)
-        head = f"{self.desc} " if self.desc else ""
-        return f"{head}[{bar}] {self.done}/{self.total} {_clock(elapsed)} ETA {eta}"
-
-    def _draw(self, force: bool = False) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if force or now - self._last >= 0.2 or self.done == self.total:
-            self._last = now
-            self.stream.write("\r" + self.line() + "\x1b[K")
-            self.stream.flush()
-
-    def update(self, n: int = 1) -> None:
-        self.done += n
-        self._draw()
-
-    def close(self) -> None:
-        if self.enabled:
-            self._draw(force=True)
-            self.stream.write("\n")
-            self.stream.flush()
+    stream = sys.stderr if stream is None else stream
+    if enabled is None:
+        isatty = getattr(stream, "isatty", None)
+        enabled = bool(isatty and isatty())
+    return tqdm(
+        total=int(total),
+        desc=desc or None,
+        file=stream,
+        disable=not (enabled and total > 0),
+        initial=int(initial),
+        dynamic_ncols=True,
+        mininterval=0.2,
+        leave=True,
+    )
 
 
 # --------------------------------------------------------------------------- executors
@@ -181,8 +150,44 @@ class SerialExecutor(Executor):
 _WORKER_SHARED: dict[str, Any] = {}
 
 
-def _process_init() -> None:
+#: Seconds between a worker's checks that the process that started it is still alive.
+PARENT_CHECK_INTERVAL = 0.5
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - exists, someone else's
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            state = fh.read().rsplit(b")", 1)[1].split()[0]
+        return state not in (b"Z", b"X")
+    except (OSError, IndexError):  # pragma: no cover - no /proc
+        return True
+
+
+def _watch_parent(pid: int, interval: float = PARENT_CHECK_INTERVAL) -> None:
+    """Exit this process as soon as process ``pid`` is gone (killed, even by SIGKILL)."""
+
+    def watch() -> None:
+        while _alive(pid):
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="goalbayes-parent-watch", daemon=True).start()
+
+
+def _process_init(parent: int | None = None) -> None:
+    # Ctrl-C reaches the whole process group: the parent handles it (stops the pool and
+    # exits 130), workers must not die half-way through a cell on their own.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     limit_threads(1)
+    if parent is not None:
+        _watch_parent(parent)
 
 
 def _process_call(fn: CellFn, token: str, blob: bytes, key: str, args: Any) -> Cell:
@@ -224,7 +229,10 @@ class ProcessExecutor(Executor):
             if self.start_method == "forkserver":
                 ctx.set_forkserver_preload(["goalbayes.workflow.executors", fn.__module__])
             self._pool = cf.ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=ctx, initializer=_process_init
+                max_workers=self.workers,
+                mp_context=ctx,
+                initializer=_process_init,
+                initargs=(os.getpid(),),
             )
         return self._pool
 
@@ -244,9 +252,32 @@ class ProcessExecutor(Executor):
                 fut.cancel()
 
     def close(self) -> None:
+        """Cancel the cells not started and wait for the running ones (workers ignore
+        Ctrl-C, so an interrupted run stops cleanly after at most one cell each)."""
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        try:
+            self.close()
+        except KeyboardInterrupt:  # a second Ctrl-C while waiting: stop the workers now
+            self.terminate()
+            raise
+
+    def terminate(self) -> None:
+        """Stop the workers now (running cells are lost; finished ones are stored)."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        processes = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            try:
+                proc.kill()
+                proc.join(timeout=5)
+            except (OSError, AttributeError, ValueError):  # pragma: no cover - already gone
+                pass
 
     def describe(self) -> dict[str, Any]:
         return {**super().describe(), "start_method": self.start_method}

@@ -36,7 +36,7 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
 
 # --------------------------------------------------------------------------- issue 8
 import os  # noqa: E402
-import time  # noqa: E402
+import shutil  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -44,7 +44,7 @@ import pytest  # noqa: E402
 
 import goalbayes.experiments as experiments  # noqa: E402
 from goalbayes.cli import build_parser  # noqa: E402
-from goalbayes.workflow.runs import load_config  # noqa: E402
+from goalbayes.workflow import load_config  # noqa: E402
 
 CONFIG_DIR = Path(experiments.__file__).parent / "configs"
 #: configs/*.toml written by `goalbayes config NAME` and kept equal to the defaults.
@@ -134,16 +134,29 @@ def test_unwritable_output_and_bad_executor(tmp_path, capsys):
     assert exc.value.code == 2
 
 
-def test_run_with_processes_writes_effective_config_and_manifest(tmp_path, capsys):
+def test_run_with_processes_matches_serial_and_writes_manifest(tmp_path, capsys, fig10_smoke):
+    """The processes executor gives the numbers of the serial session smoke run (the
+    default suite's executor-determinism check; Dask and one worker are ``slow``)."""
     out = tmp_path / "run"
-    argv = ["run", "fig10_completion", "--smoke", "--seed", "4", "--out", str(out)]
+    argv = ["run", "fig10_completion", "--smoke", "--out", str(out)]
     assert main([*argv, "--executor", "processes", "--workers", "2", "--no-cache"]) == 0
+    printed = capsys.readouterr().out
+    assert f"run directory: {out}" in printed and "{" not in printed  # a table, not JSON
+    assert "same: mimic t-test" in printed
     cfg = json.loads((out / "config.json").read_text())
-    assert cfg["seed"] == 4 and cfg["experiment"] == "fig10_completion"
-    assert cfg["num_actions"] == 2  # the smoke value
+    assert cfg["experiment"] == "fig10_completion" and cfg["num_actions"] == 2  # smoke
     man = json.loads((out / "manifest.json").read_text())
     assert man["executor"] == "processes" and man["workers"] == 2
     assert man["cells"]["computed"] == len(list((out / "cells" / "fig10").glob("*.npz")))
+    ref_run, ref_summary = fig10_smoke
+    got = json.loads((out / "summary.json").read_text())
+    want = json.loads(json.dumps(ref_summary))
+    got.pop("timing_s"), want.pop("timing_s")
+    assert got == want
+    a, b = np.load(out / "fig10_loglik.npz"), np.load(ref_run / "fig10_loglik.npz")
+    assert sorted(a.files) == sorted(b.files)
+    for k in b.files:
+        np.testing.assert_array_equal(a[k], b[k])
 
 
 def test_infer_bad_data_files(tmp_path, capsys):
@@ -187,19 +200,23 @@ def test_compare_needs_saved_inference_data(tmp_path, capsys):
     assert csv.read_text().splitlines()[1].startswith("run0")  # the better model first
 
 
-def test_reproduce_smoke_writes_the_report(tmp_path, capsys):
-    """`goalbayes reproduce --smoke` (part of `make test`): every figure, then report.md."""
-    start = time.perf_counter()
+def test_reproduce_smoke_writes_the_report(tmp_path, capsys, fig10_smoke):
+    """`goalbayes reproduce --smoke`: the figures into OUT/NAME, then report.md. Two figures
+    here (Fig. 10 resumed from the session's smoke run); the report of every figure is
+    tests/integration/test_experiments.py::test_report_of_the_paper_figures."""
     out = tmp_path / "rep"
-    assert main(["reproduce", "--smoke", "--out", str(out), "--no-cache"]) == 0
-    elapsed = time.perf_counter() - start
+    shutil.copytree(fig10_smoke[0].path, out / "fig10_completion")
+    figures = ["fig04_demonstrations", "fig10_completion"]
+    argv = ["reproduce", "--smoke", "--out", str(out), "--no-cache", "--only", ",".join(figures)]
+    assert main(argv) == 0
     report = (out / "report.md").read_text()
-    figures = [n for n in experiments.EXPERIMENTS if n.startswith("fig")]
     for name in figures:
         assert f"## {name}" in report
         assert (out / name / "summary.json").exists()
+    assert "## fig06_recognition" not in report
     assert "t(376) = 39.76" in report and "![fig10_completion" in report
     for line in report.splitlines():
         if line.startswith("!["):
             assert (out / line.split("](")[1].rstrip(")")).exists(), line
-    assert elapsed < 120, f"reproduce --smoke took {elapsed:.0f} s"
+    man = json.loads((out / "fig10_completion" / "manifest.json").read_text())
+    assert man["cells"]["computed"] == 0  # resumed

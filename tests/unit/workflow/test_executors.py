@@ -1,22 +1,22 @@
-"""Executors: the same seed gives the same numbers serially, on processes and on Dask."""
+"""Executors: the same seed gives the same numbers serially and on processes (toy cells;
+Fig. 10 on processes: tests/integration/test_cli.py, on Dask: test_executors_experiment.py)."""
 
 from __future__ import annotations
 
 import io
-import json
+import os
 
 import numpy as np
 import pytest
 
-from goalbayes.experiments import fig10_completion
+from goalbayes.workflow import RunDir, numpy_rng
 from goalbayes.workflow.executors import (
-    DaskExecutor,
     ProcessExecutor,
-    Progress,
     SerialExecutor,
+    limit_threads,
     make_executor,
+    progress_bar,
 )
-from goalbayes.workflow.runs import RunDir, execute, numpy_rng
 
 
 def _toy_cell(shared, args):
@@ -28,23 +28,6 @@ def _toy_cell(shared, args):
 CELLS = [(f"c{i:02d}", (i, 3)) for i in range(7)]
 
 
-def _fig10(tmp_path, executor, tag):
-    cfg = fig10_completion.Config().smoke().replace(conditions=("same", "length2"))
-    run, summary = execute(
-        fig10_completion.NAME, fig10_completion.main, cfg, tmp_path / tag, executor=executor
-    )
-    summary.pop("timing_s")
-    curves = dict(np.load(run / "fig10_loglik.npz"))
-    return json.loads(json.dumps(summary)), curves
-
-
-def _same(a, b):
-    assert a[0] == b[0]
-    assert a[1].keys() == b[1].keys()
-    for k in a[1]:
-        np.testing.assert_array_equal(a[1][k], b[1][k])
-
-
 def test_toy_cells_agree_across_executors():
     ref = dict(SerialExecutor().map_cells(_toy_cell, {"scale": 2.0}, CELLS))
     with ProcessExecutor(2) as ex:
@@ -54,31 +37,6 @@ def test_toy_cells_agree_across_executors():
     for k in ref:
         np.testing.assert_array_equal(got[k]["x"], ref[k]["x"])
     np.testing.assert_array_equal(again["c00"]["x"], ref["c00"]["x"] * 1.5)
-
-
-@pytest.fixture(scope="module")
-def serial_fig10(tmp_path_factory):
-    return _fig10(tmp_path_factory.mktemp("serial"), SerialExecutor(), "serial")
-
-
-def test_fig10_same_numbers_serial_and_processes(tmp_path, serial_fig10):
-    ref = serial_fig10
-    with ProcessExecutor(2) as ex:
-        _same(ref, _fig10(tmp_path, ex, "processes2"))
-    with ProcessExecutor(1) as ex:
-        _same(ref, _fig10(tmp_path, ex, "processes1"))
-
-
-def test_fig10_same_numbers_on_dask(tmp_path, serial_fig10):
-    pytest.importorskip("distributed")
-    ref = serial_fig10
-    with DaskExecutor(workers=2) as ex:
-        assert ex.client.scheduler.address.startswith("tcp://127.0.0.1")
-        _same(ref, _fig10(tmp_path, ex, "dask"))
-        got = dict(ex.map_cells(_toy_cell, {"scale": 2.0}, CELLS))
-    want = dict(SerialExecutor().map_cells(_toy_cell, {"scale": 2.0}, CELLS))
-    for k in want:
-        np.testing.assert_array_equal(got[k]["x"], want[k]["x"])
 
 
 def test_grid_results_keyed_not_ordered(tmp_path):
@@ -113,18 +71,25 @@ class _Tty(io.StringIO):
 
 def test_progress_bar_on_a_terminal_quiet_otherwise():
     quiet = io.StringIO()
-    bar = Progress(4, "grid", stream=quiet)
-    for _ in range(4):
-        bar.update()
-    bar.close()
+    with progress_bar(4, "grid", stream=quiet) as bar:
+        for _ in range(4):
+            bar.update()
     assert quiet.getvalue() == ""
 
     tty = _Tty()
-    bar = Progress(4, "grid", stream=tty, initial=1)
-    assert "ETA --:--" in bar.line()
-    bar.update()
-    assert "2/4" in bar.line() and "ETA" in bar.line()
-    bar.update(2)
-    bar.close()
+    with progress_bar(4, "grid", stream=tty, initial=1) as bar:
+        bar.update()
+        bar.update(2)
     text = tty.getvalue()
-    assert text.startswith("\rgrid [") and "4/4" in text and text.endswith("\n")
+    assert "grid" in text and "4/4" in text and "1/4" in text
+    forced = io.StringIO()
+    with progress_bar(2, "x", stream=forced, enabled=True) as bar:
+        bar.update(2)
+    assert "2/2" in forced.getvalue()
+
+
+def test_limit_threads_sets_the_environment(monkeypatch):
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        monkeypatch.delenv(var, raising=False)
+    limit_threads(1)
+    assert os.environ["OMP_NUM_THREADS"] == "1" and os.environ["MKL_NUM_THREADS"] == "1"

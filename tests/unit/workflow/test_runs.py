@@ -1,4 +1,4 @@
-"""Run scaffolding: seeds, atomic files, configs, manifests."""
+"""Run scaffolding: seeds, atomic files, configs, manifests (goalbayes.workflow)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from goalbayes.workflow.runs import (
+from goalbayes.workflow import (
     ConfigError,
     ExperimentConfig,
     RunDir,
@@ -89,8 +89,9 @@ def test_execute_writes_config_manifest_summary(tmp_path):
 
     run, summary = execute("toy", main, Cfg(n=4, seed=9), tmp_path / "run")
     assert summary == {"value": 8}
-    files = sorted(p.name for p in run.path.iterdir())
+    files = sorted(p.name for p in run.path.iterdir() if not p.name.startswith("."))
     assert files == ["config.json", "manifest.json", "summary.json", "table.md"]
+    assert [p.name for p in run.path.iterdir() if p.name.startswith(".")] == [".lock"]
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["experiment"] == "toy" and cfg["n"] == 4 and cfg["seed"] == 9
     man = json.loads((run / "manifest.json").read_text())

@@ -1,0 +1,203 @@
+"""The work and memory a config asks for, estimated before a run starts (docs/design.md §2).
+
+:func:`check_budget` refuses a goal grid that ends below the actor's bound (the hypotheses
+``G < theta_min`` / ``G >= theta_min`` need goals on both sides) and a config that cannot
+fit this machine (a goal grid of
+millions of points, simulations whose arrays exceed the available memory, a mixture with
+more components than its data can support) with a :class:`ConfigError` that says what
+would fit; what is merely long runs, with a progress bar.
+
+The estimate reads the settings every experiment names alike (``goal_step``/``goal_max``,
+``duration``/``candidate_duration``/``dt``, ``num_actions``/``num_trials``, ``conditions``,
+``max_components``, ``embedding_lags``); a config may instead define ``workload() ->
+Workload`` itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from typing import Any
+
+from goalbayes.workflow.config import ConfigError
+
+__all__ = [
+    "MAX_CELLS",
+    "MAX_COMPONENTS",
+    "MAX_GOALS",
+    "MAX_SIMULATED_STEPS",
+    "Workload",
+    "available_memory",
+    "check_budget",
+    "estimate",
+]
+
+#: Largest goal grid (points) a run may ask for.
+MAX_GOALS = 5_000
+#: Largest number of grid cells (goals x bodies).
+MAX_CELLS = 20_000
+#: Largest total of simulated time steps (all candidates of all cells): about a day of
+#: compute at the numba backend's rate on one core.
+MAX_SIMULATED_STEPS = 50_000_000_000
+#: Largest number of mixture components the AIC search may try.
+MAX_COMPONENTS = 64
+#: Samples a mixture needs per component (3 parameters, ten samples each).
+SAMPLES_PER_COMPONENT = 30
+#: Bytes held per simulated step of one trial (angle, velocity, noise, clamp flag, copies).
+BYTES_PER_STEP = 40
+
+
+@dataclasses.dataclass(frozen=True)
+class Workload:
+    """What a run will compute.
+
+    Attributes:
+        goals: Points of the goal grid (0 without one).
+        cells: Grid cells (goals x bodies).
+        steps_per_trial: Simulated steps of the longest trial.
+        trials_per_cell: Trials simulated in one cell (or in the demonstration).
+        simulated_steps: Total simulated steps of the run.
+        peak_bytes: Memory of the largest single simulation held at once.
+        samples: Samples of the demonstration the mixture is fitted on.
+    """
+
+    goals: int = 0
+    cells: int = 0
+    steps_per_trial: int = 0
+    trials_per_cell: int = 0
+    simulated_steps: float = 0.0
+    peak_bytes: float = 0.0
+    samples: int = 0
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (``MemAvailable``; physical memory
+    where that is unknown)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 8 << 30
+
+
+def _num(config: Any, *names: str) -> float | None:
+    for name in names:
+        value = getattr(config, name, None)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+    return None
+
+
+def estimate(config: Any) -> Workload:
+    """The :class:`Workload` of ``config`` (its own ``workload()`` when it has one)."""
+    own = getattr(config, "workload", None)
+    if callable(own):
+        return own()
+    step, top = _num(config, "goal_step"), _num(config, "goal_max")
+    goals = 0
+    if step is not None and top is not None and step > 0 and top >= 0:
+        goals = int(math.floor(top / step + 1e-9)) + 1
+    conditions = getattr(config, "conditions", None)
+    bodies = len(conditions) if isinstance(conditions, tuple) and conditions else 1
+    cells = goals * bodies
+    dt = _num(config, "dt")
+    durations = [_num(config, n) for n in ("duration", "candidate_duration")]
+    durations = [d for d in durations if d is not None]
+    steps = int(max(durations) / dt) + 1 if dt and dt > 0 and durations else 0
+    trials = int(_num(config, "num_actions", "num_trials") or 1)
+    demo_trials = int(_num(config, "num_trials") or 1)
+    simulated = float(steps) * trials * max(cells, 1)
+    peak = float(steps) * max(trials, demo_trials) * BYTES_PER_STEP
+    transient = _num(config, "transient") or 0.0
+    duration = _num(config, "duration")
+    samples = 0
+    if duration is not None and dt and dt > 0:
+        samples = max(int((duration - transient) / dt), 0) * demo_trials
+    return Workload(
+        goals=goals,
+        cells=cells,
+        steps_per_trial=steps,
+        trials_per_cell=trials,
+        simulated_steps=simulated,
+        peak_bytes=peak,
+        samples=samples,
+    )
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.1f} GiB"
+
+
+def check_budget(config: Any, *, memory: int | None = None) -> Workload:
+    """Refuse a config that cannot fit this machine.
+
+    Args:
+        config: An experiment config.
+        memory: Bytes available (default :func:`available_memory`).
+
+    Returns:
+        The estimated :class:`Workload` (when it fits).
+
+    Raises:
+        ConfigError: One line saying what is too large and what would fit.
+    """
+    top, bound = _num(config, "goal_max"), _num(config, "theta_min")
+    if top is not None and bound is not None and _num(config, "goal_step") and top < bound:
+        raise ConfigError(
+            f"goal_max = {top:g} is below theta_min = {bound:g}: the goal grid holds no goal "
+            "at or beyond the bound, so P(G < theta_min) is not defined; use goal_max >= "
+            "theta_min"
+        )
+    work = estimate(config)
+    memory = available_memory() if memory is None else int(memory)
+    if work.goals > MAX_GOALS:
+        step, top = _num(config, "goal_step"), _num(config, "goal_max")
+        if step is None or top is None:
+            raise ConfigError(f"the goal grid has {work.goals:,} points, more than {MAX_GOALS:,}")
+        raise ConfigError(
+            f"goal_step = {step:g} gives a goal grid of {work.goals:,} points, more than "
+            f"{MAX_GOALS:,}; use goal_step >= {top / (MAX_GOALS - 1):.3g}"
+        )
+    if work.cells > MAX_CELLS:
+        raise ConfigError(
+            f"the run has {work.cells:,} grid cells, more than {MAX_CELLS:,}; use a coarser "
+            "goal_step or fewer conditions"
+        )
+    if work.peak_bytes > 0.8 * memory:
+        dt = _num(config, "dt") or 0.0
+        fit = dt * work.peak_bytes / (0.8 * memory)
+        raise ConfigError(
+            f"one simulation of {work.steps_per_trial:,} steps x {work.trials_per_cell} trials "
+            f"needs about {_gib(work.peak_bytes)}, more than the {_gib(memory)} available; "
+            f"use dt >= {fit:.3g} or shorter durations"
+        )
+    if work.simulated_steps > MAX_SIMULATED_STEPS:
+        raise ConfigError(
+            f"the run would simulate {work.simulated_steps:.3g} time steps (more than "
+            f"{MAX_SIMULATED_STEPS:.0e}, about a day of compute); use fewer goals, actions "
+            "or a larger dt"
+        )
+    components = _num(config, "max_components")
+    if components is not None:
+        limit = MAX_COMPONENTS
+        if work.samples:
+            limit = min(limit, max(1, work.samples // SAMPLES_PER_COMPONENT))
+        if components > limit:
+            why = (
+                f"{work.samples:,} demonstration samples support at most {limit} "
+                f"({SAMPLES_PER_COMPONENT} per component)"
+                if limit < MAX_COMPONENTS
+                else f"the AIC search tries at most {MAX_COMPONENTS}"
+            )
+            raise ConfigError(
+                f"max_components = {int(components)} is too large: {why}; "
+                f"use max_components <= {limit}"
+            )
+    return work

@@ -1,0 +1,532 @@
+"""Experiment configs: frozen dataclasses checked on construction, read from and written to
+TOML (docs/design.md §2).
+
+An experiment's config subclasses :class:`ExperimentConfig`. Its fields are checked against
+their type hints when it is built (``int`` -> ``float`` and ``list`` -> ``tuple`` coerced,
+a mapping -> a nested frozen dataclass, e.g. one TOML ``[[variants]]`` table per element of
+a ``tuple[Variant, ...]`` field), then by the subclass's :meth:`~ExperimentConfig.validate`.
+Every failure is a :class:`ConfigError` whose message names the key.
+
+A field's one-line description (shown by ``goalbayes config``) is its
+``dataclasses.field(metadata={"doc": ...})`` or, failing that, its entry in the class's
+Google-style ``Attributes:`` docstring section.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import re
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from goalbayes.workflow.files import to_jsonable
+
+__all__ = [
+    "MAX_GRID_POINTS",
+    "ArmDemonstrationConfig",
+    "ConfigError",
+    "DemonstrationConfig",
+    "ExperimentConfig",
+    "config_from_mapping",
+    "config_hash",
+    "field_docs",
+    "load_config",
+    "regular_grid",
+    "toml_from_config",
+]
+
+#: Largest grid :func:`regular_grid` builds (a million points: 8 MB of goals, and far more
+#: cells than any experiment can simulate on one machine).
+MAX_GRID_POINTS = 1_000_000
+
+
+class ConfigError(ValueError):
+    """An invalid experiment configuration; the message names the key."""
+
+
+def config_hash(fields: Any, length: int = 16) -> str:
+    """A stable hex digest of a mapping or config (canonical JSON of :func:`to_jsonable`:
+    sorted keys, NumPy values and paths converted).
+
+    Floats are hashed by their shortest round-trip repr, so ``0.1`` and ``0.1000001``
+    differ, and JSON keeps ``1`` and ``1.0`` apart.
+
+    Args:
+        fields: A mapping, or an :class:`ExperimentConfig` (its fields).
+        length: Hex digits kept.
+    """
+    data = fields.to_dict() if isinstance(fields, ExperimentConfig) else dict(fields)
+    text = json.dumps(to_jsonable(data), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:length]
+
+
+def regular_grid(step: float, maximum: float) -> np.ndarray:
+    """The grid ``0, step, 2 step, ...`` up to ``maximum`` (inclusive, to rounding).
+
+    Values are rounded to 10 decimals so that grids built from the same settings compare
+    equal (the paper's goal grid is ``regular_grid(0.05, 0.9)``: 19 points).
+
+    Args:
+        step: Spacing (> 0).
+        maximum: Last value (>= 0).
+
+    Returns:
+        ``(n,)`` float64 grid.
+
+    Raises:
+        ValueError: Bad step or maximum, or more than :data:`MAX_GRID_POINTS` points
+            (checked before anything is allocated).
+    """
+    if not (step > 0 and maximum >= 0 and math.isfinite(step) and math.isfinite(maximum)):
+        raise ValueError(f"need step > 0 and maximum >= 0, got step={step}, maximum={maximum}")
+    n = int(math.floor(maximum / step + 1e-9)) + 1
+    if n > MAX_GRID_POINTS:
+        raise ValueError(
+            f"a grid of step {step:g} up to {maximum:g} has {n:,} points, more than "
+            f"{MAX_GRID_POINTS:,}; use a step of at least {maximum / (MAX_GRID_POINTS - 1):.3g}"
+        )
+    return np.round(np.arange(n) * step, 10)
+
+
+# --------------------------------------------------------------------------- type checks
+def _is_dataclass_type(tp: Any) -> bool:
+    return isinstance(tp, type) and dataclasses.is_dataclass(tp)
+
+
+def _build_dataclass(tp: type, value: Mapping[str, Any], where: str) -> Any:
+    names = {f.name for f in dataclasses.fields(tp) if f.init}
+    unknown = sorted(set(map(str, value)) - names)
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {', '.join(unknown)} in {where}; "
+            f"known keys: {', '.join(sorted(names))}"
+        )
+    try:
+        return tp(**dict(value))
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _type_ok(value: Any, tp: Any, where: str = "") -> tuple[bool, Any]:
+    """Check (and mildly coerce: int -> float, list -> tuple, mapping -> dataclass) a value
+    against a type hint."""
+    origin = typing.get_origin(tp)
+    if tp is Any:
+        return True, value
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(tp):
+            ok, v = _type_ok(value, arg, where)
+            if ok:
+                return True, v
+        return False, value
+    if tp is type(None):
+        return value is None, value
+    if tp is bool:
+        return isinstance(value, bool), value
+    if tp is int:
+        return isinstance(value, int) and not isinstance(value, bool), value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return False, value
+        return True, float(value)
+    if tp is str:
+        return isinstance(value, str), value
+    if _is_dataclass_type(tp):
+        if isinstance(value, tp):
+            return True, value
+        if isinstance(value, Mapping):
+            return True, _build_dataclass(tp, value, where or tp.__name__)
+        return False, value
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            return False, value
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            args = (args[0],) * len(value)
+        elif len(args) != len(value):
+            return False, value
+        out = []
+        for i, (v, a) in enumerate(zip(value, args, strict=True)):
+            ok, vv = _type_ok(v, a, f"{where}[{i}]")
+            if not ok:
+                return False, value
+            out.append(vv)
+        return True, tuple(out)
+    if isinstance(tp, type):
+        return isinstance(value, tp), value
+    return True, value
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", None) or str(tp).replace("typing.", "")
+
+
+def check_types(cfg: Any) -> None:
+    """Check (and coerce in place) the fields of a frozen dataclass against its hints.
+
+    Raises:
+        ConfigError: naming the first field whose value does not fit its type.
+    """
+    hints = typing.get_type_hints(type(cfg))
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        ok, coerced = _type_ok(value, hints.get(f.name, Any), f.name)
+        if not ok:
+            raise ConfigError(
+                f"{f.name} must be of type {_type_name(hints.get(f.name))}, got {value!r}"
+            )
+        if coerced is not value:
+            object.__setattr__(cfg, f.name, coerced)
+
+
+# --------------------------------------------------------------------------- configs
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    """Base of every experiment config: frozen, checked on construction.
+
+    Subclasses add fields with defaults and may override :meth:`validate` (call
+    ``super().validate()``) and :meth:`smoke` (the seconds-long variant CI runs).
+
+    Attributes:
+        seed: Root seed of every random draw of the run (>= 0).
+    """
+
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_types(self)
+        self.validate()
+
+    def validate(self) -> None:
+        """Range checks; raise :class:`ConfigError` naming the key."""
+        if self.seed < 0:
+            raise ConfigError(f"seed must be >= 0, got {self.seed}")
+
+    def smoke(self) -> ExperimentConfig:
+        """The smoke variant of this config (default: unchanged)."""
+        return self
+
+    def replace(self, **changes: Any) -> ExperimentConfig:
+        """A copy with ``changes`` applied (checked again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a JSON-able dict (nested dataclasses as dicts)."""
+        return to_jsonable(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class DemonstrationConfig(ExperimentConfig):
+    """The demonstrator's body and the simulated demonstration, shared by the experiments
+    that simulate one (docs/science.md §3).
+
+    Attributes:
+        theta_min: The demonstrator's bound on the swing angle (rad, in [0, pi)).
+        noise_std: Standard deviation of the demonstrator's motor noise (>= 0).
+        duration: Simulated seconds of each demonstration trial (> transient).
+        transient: Seconds dropped at the start of each trial (>= 0).
+        dt: Integration and sampling step (s, > 0).
+        backend: Simulation backend: numba, eager or compiled.
+    """
+
+    theta_min: float = math.pi / 8
+    noise_std: float = 1.0
+    duration: float = 60.0
+    transient: float = 10.0
+    dt: float = 0.01
+    backend: str = "numba"
+
+    def validate(self) -> None:
+        super().validate()
+        if not 0.0 <= self.theta_min < math.pi:
+            raise ConfigError(f"theta_min must be in [0, pi), got {self.theta_min}")
+        for name in ("noise_std", "transient"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.dt <= 0 or self.duration <= self.transient:
+            raise ConfigError("need dt > 0 and 0 <= transient < duration")
+        if self.backend not in ("eager", "numba", "compiled"):
+            raise ConfigError(f"backend must be eager, numba or compiled, got {self.backend!r}")
+
+    @property
+    def goal_failed(self) -> float:
+        """The goal of a goal-failed demonstration: ``G = 0`` (straight down)."""
+        return 0.0
+
+    @property
+    def goal_achieved(self) -> float:
+        """The goal of a goal-achieved demonstration: ``G = theta_min`` (the bound)."""
+        return float(self.theta_min)
+
+    def demo_body(self):
+        """The demonstrator's :class:`~goalbayes.sim.Pendulum`."""
+        from goalbayes.sim import Pendulum
+
+        return Pendulum(theta_min=self.theta_min, noise_std=self.noise_std)
+
+    def demonstration(
+        self,
+        goal: float,
+        seed: int,
+        *,
+        num_trials: int = 1,
+        duration: float | None = None,
+        body: Any = None,
+    ):
+        """A simulated demonstration of ``goal``, its transient dropped.
+
+        Args:
+            goal: The energy controller's goal ``G`` (rad).
+            seed: Seed of the motor noise (each experiment derives it by its own rule).
+            num_trials: Independent trials.
+            duration: Seconds per trial (default :attr:`duration`).
+            body: The body (default :meth:`demo_body`).
+
+        Returns:
+            A :class:`~goalbayes.sim.Trajectory` of ``(num_trials, steps)`` samples.
+        """
+        from goalbayes.sim import EnergyController, simulate
+
+        return simulate(
+            self.demo_body() if body is None else body,
+            EnergyController(float(goal)),
+            duration=self.duration if duration is None else duration,
+            dt=self.dt,
+            num_trials=num_trials,
+            seed=seed,
+            backend=self.backend,
+        ).drop(self.transient)
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmDemonstrationConfig(ExperimentConfig):
+    """The reaching arm's demonstration, shared by the arm experiments (goalbayes.sim.arm).
+
+    Attributes:
+        seed: Root seed of every random draw of the run (>= 0).
+        wall_x: The wall (m); the goal-achieved target is at the wall.
+        goal_failed: The goal-failed target (m), beyond the wall.
+        noise_std: Standard deviation of the arm's motor noise (>= 0).
+        duration: Simulated seconds of each demonstration (> transient).
+        transient: Seconds dropped at the start of each demonstration (>= 0).
+    """
+
+    seed: int = 10000
+    wall_x: float = 0.4
+    goal_failed: float = 0.5
+    noise_std: float = 0.5
+    duration: float = 60.0
+    transient: float = 10.0
+
+    def validate(self) -> None:
+        super().validate()
+        if not self.goal_failed > self.wall_x:
+            raise ConfigError(f"goal_failed must be beyond wall_x, got {self.goal_failed}")
+        if self.noise_std < 0:
+            raise ConfigError(f"noise_std must be >= 0, got {self.noise_std}")
+        if not 0.0 <= self.transient < self.duration:
+            raise ConfigError(f"transient must be in [0, duration), got {self.transient}")
+
+    @property
+    def goal_achieved(self) -> float:
+        """The goal-achieved target: at the wall."""
+        return float(self.wall_x)
+
+
+_SECTION = re.compile(r"^\s*(Attributes|Args|Fields):\s*$")
+_ENTRY = re.compile(r"^(\s*)(\w+)(?:\s*\([^)]*\))?:\s*(.*)$")
+
+
+def _docstring_entries(doc: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    lines = doc.expandtabs().splitlines()
+    i = 0
+    while i < len(lines):
+        if not _SECTION.match(lines[i]):
+            i += 1
+            continue
+        i += 1
+        indent = None
+        current = None
+        while i < len(lines):
+            line = lines[i]
+            if not line.strip():
+                i += 1
+                if i < len(lines) and _SECTION.match(lines[i]):
+                    break
+                continue
+            depth = len(line) - len(line.lstrip())
+            m = _ENTRY.match(line)
+            if indent is None and m:
+                indent = depth
+            if indent is None or depth < indent:
+                break
+            if m and depth == indent:
+                current = m.group(2)
+                out[current] = m.group(3).strip()
+            elif current is not None:
+                out[current] = (out[current] + " " + line.strip()).strip()
+            i += 1
+    return out
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """One-line description of each field of a config class (empty string if undocumented).
+
+    From the field's ``metadata["doc"]``, else the ``Attributes:`` (or ``Args:``) section of
+    the docstring of the class or of the nearest base that documents it.
+    """
+    from_doc: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        from_doc.update(_docstring_entries(klass.__dict__.get("__doc__") or ""))
+    docs = {}
+    for f in dataclasses.fields(cls):
+        text = f.metadata.get("doc") or from_doc.get(f.name, "")
+        docs[f.name] = " ".join(str(text).split())
+    return docs
+
+
+def config_from_mapping(cls: type[ExperimentConfig], data: Mapping[str, Any]) -> ExperimentConfig:
+    """Build ``cls`` from a mapping; unknown keys, wrong types and bad values raise
+    :class:`ConfigError` naming the key."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(
+            f"unknown config key(s) {', '.join(unknown)} for {cls.__name__}; "
+            f"known keys: {', '.join(sorted(names))}"
+        )
+    try:
+        return cls(**dict(data))
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(str(exc)) from exc
+
+
+def _read_text(path: Path, what: str) -> str:
+    """A text file's contents (UTF-8, a leading BOM accepted) or a ConfigError naming it."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"{what} {path} does not exist") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{what} {path} is a directory, not a file") from None
+    except PermissionError:
+        raise ConfigError(f"{what} {path} cannot be read (permission denied)") from None
+    except OSError as exc:
+        raise ConfigError(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{what} {path} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None
+    if "\x00" in text:
+        raise ConfigError(f"{what} {path} is binary, not text")
+    return text
+
+
+def load_config(cls: type[ExperimentConfig], path: str | os.PathLike) -> ExperimentConfig:
+    """Read a TOML config file into ``cls`` (see :func:`config_from_mapping`).
+
+    A UTF-8 byte-order mark is accepted; every failure (missing file, a directory, binary
+    content, bad TOML, bad keys) is a one-line :class:`ConfigError` naming the file.
+    """
+    path = Path(path)
+    text = _read_text(path, "config file")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
+    return config_from_mapping(cls, data)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return {"inf": "inf", "-inf": "-inf"}.get(repr(value), "nan")
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        items = (
+            f"{f.name} = {_toml_value(getattr(value, f.name))}"
+            for f in dataclasses.fields(value)
+            if getattr(value, f.name) is not None
+        )
+        return "{ " + ", ".join(items) + " }"
+    raise ConfigError(f"cannot write {value!r} as TOML")
+
+
+def _is_table_field(value: Any) -> bool:
+    def is_dc(v: Any) -> bool:
+        return dataclasses.is_dataclass(v) and not isinstance(v, type)
+
+    return is_dc(value) or (
+        isinstance(value, tuple) and bool(value) and all(is_dc(v) for v in value)
+    )
+
+
+def _table_lines(name: str, value: Any) -> list[str]:
+    items = value if isinstance(value, tuple) else (value,)
+    head = f"[[{name}]]" if isinstance(value, tuple) else f"[{name}]"
+    lines: list[str] = []
+    for item in items:
+        lines += ["", head]
+        for f in dataclasses.fields(item):
+            v = getattr(item, f.name)
+            if v is None:
+                lines.append(f"# {f.name} = (unset)")
+            else:
+                lines.append(f"{f.name} = {_toml_value(v)}")
+    return lines
+
+
+def toml_from_config(config: ExperimentConfig, header: str = "", comments: bool = False) -> str:
+    """The TOML text of a config, one ``key = value`` line per field (round-trips through
+    :func:`load_config`). ``None`` fields are written as comments; a nested dataclass field
+    as a ``[name]`` table and a tuple of them as ``[[name]]`` tables, after the scalars.
+
+    Args:
+        config: The config.
+        header: Text put first, each line as a comment.
+        comments: Put each field's one-line description (:func:`field_docs`) above it.
+    """
+    lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
+    docs = field_docs(type(config)) if comments else {}
+    tables: list[str] = []
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if _is_table_field(value):
+            if docs.get(f.name):
+                tables += ["", f"# {docs[f.name]}"]
+            tables += _table_lines(f.name, value)[1 if docs.get(f.name) else 0 :]
+            continue
+        if docs.get(f.name):
+            lines.append(f"# {docs[f.name]}")
+        if value is None:
+            lines.append(f"# {f.name} = (unset)")
+        else:
+            lines.append(f"{f.name} = {_toml_value(value)}")
+    return "\n".join(lines + tables) + "\n"

@@ -1,0 +1,334 @@
+"""Run directories: where an experiment writes its files, resumable grids, manifests and
+the run lock (docs/design.md §2).
+
+A run directory holds ``config.json`` (the effective config, ``experiment`` first),
+``manifest.json`` (provenance), ``summary.json`` and whatever the experiment writes, each
+written atomically, and ``cells/<grid>/<key>.npz``, one file per finished grid cell, so a
+killed run started again recomputes only the unfinished cells.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from goalbayes.workflow.config import ConfigError
+from goalbayes.workflow.files import (
+    FIGURE_FORMATS,
+    TEMP_SUFFIX,
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_text,
+    npz_bytes,
+    read_npz,
+    save_figure,
+    write_table,
+)
+
+if TYPE_CHECKING:
+    from goalbayes.workflow.cache import Cache
+    from goalbayes.workflow.executors import Executor
+
+__all__ = ["RunDir", "RunLock", "is_run_directory", "manifest", "remove_stale_temporaries"]
+
+_KEY_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-=.+")
+#: The name pattern of :func:`~goalbayes.workflow.files.atomic_write_bytes`'s temporaries
+#: (``.<name>.<8 random characters>.goalbayes-tmp``).
+_TEMP_NAME = re.compile(r"^\..+\.[A-Za-z0-9_]{8}" + re.escape(TEMP_SUFFIX) + "$")
+
+
+def _check_key(key: str) -> str:
+    if not key or not set(key) <= _KEY_CHARS or key.startswith("."):
+        raise ValueError(f"cell key {key!r} must be a non-empty file-name-safe string")
+    return key
+
+
+# --------------------------------------------------------------------------- manifests
+def _git_commit() -> str | None:
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
+def manifest(seed: int, **extra: Any) -> dict[str, Any]:
+    """Provenance of a run: package versions, git commit, platform, seed, command line."""
+    from importlib import metadata
+
+    versions = {}
+    for pkg in (
+        "goalbayes",
+        "torch",
+        "pyro-ppl",
+        "numpy",
+        "scipy",
+        "scikit-learn",
+        "arviz",
+        "matplotlib",
+    ):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    return {
+        "versions": versions,
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "git_commit": _git_commit(),
+        "seed": int(seed),
+        "argv": list(sys.argv),
+        **extra,
+    }
+
+
+def _json_object(path: Path) -> dict[str, Any] | None:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def is_run_directory(path: str | os.PathLike) -> bool:
+    """Whether ``path`` holds a run: its ``manifest.json`` or ``config.json`` (written
+    first, so also a run killed early) is a JSON object naming an ``experiment``."""
+    path = Path(path)
+    for name in ("manifest.json", "config.json"):
+        data = _json_object(path / name)
+        if data is not None and isinstance(data.get("experiment"), str):
+            return True
+    return False
+
+
+def remove_stale_temporaries(root: str | os.PathLike) -> int:
+    """Delete the temporaries a killed run left behind, and nothing else.
+
+    Only inside a run directory (:func:`is_run_directory`), and only files named the way
+    :func:`~goalbayes.workflow.files.atomic_write_bytes` names them, directly in the run
+    directory or below its ``cells/`` folder (the run's own folders). Anything else, hidden
+    or not, is left alone.
+
+    Returns:
+        The number of files deleted.
+    """
+    root = Path(root)
+    if not is_run_directory(root):
+        return 0
+    candidates = list(root.glob(f".*{TEMP_SUFFIX}"))
+    cells = root / "cells"
+    if cells.is_dir() and not cells.is_symlink():
+        candidates += cells.glob(f"*/.*{TEMP_SUFFIX}")
+    n = 0
+    for p in candidates:
+        if not _TEMP_NAME.match(p.name) or p.is_symlink() or not p.is_file():
+            continue
+        try:
+            p.unlink()
+            n += 1
+        except OSError:
+            pass
+    return n
+
+
+class RunLock:
+    """An exclusive ``flock`` on ``<run>/.lock``, released by the kernel if the holder dies.
+
+    The lock file is kept after release: unlinking it while locked would let a second
+    process lock a new file of the same name while a third still holds the old one.
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path) / ".lock"
+        self.fh = None
+
+    def __enter__(self) -> RunLock:
+        self.fh = open(self.path, "a")  # noqa: SIM115 - held for the run's lifetime
+        try:
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            self.fh.close()
+            self.fh = None
+            raise ConfigError(
+                f"run directory {self.path.parent} is in use by another process"
+            ) from exc
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.fh is not None:
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
+            self.fh.close()
+            self.fh = None
+
+
+# --------------------------------------------------------------------------- run dirs
+class RunDir:
+    """A run directory; every file written through it is written atomically.
+
+    Args:
+        path: The directory (created).
+        executor: Where :meth:`grid` runs cells (default: serial, in this process).
+        cache: Content-addressed cache of expensive intermediate values, or None.
+        progress: Draw progress bars (default: only when stderr is a terminal).
+        figure_format: Format of the figures :meth:`save_figure` writes (``png``, ``pdf``
+            or ``svg``); default: the name's suffix.
+        dpi: Resolution of raster figures (default 120).
+
+    Attributes:
+        cell_stats: ``{"computed": n, "resumed": n}`` cells of :meth:`grid` in this process.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        executor: Executor | None = None,
+        cache: Cache | None = None,
+        progress: bool | None = None,
+        figure_format: str | None = None,
+        dpi: float | None = None,
+    ) -> None:
+        if str(path) == "":
+            raise ConfigError("the run directory must not be empty (use --out DIR)")
+        if figure_format is not None and figure_format not in FIGURE_FORMATS:
+            raise ConfigError(f"figure format must be one of {', '.join(FIGURE_FORMATS)}")
+        if dpi is not None and not (isinstance(dpi, (int, float)) and 1 <= dpi <= 2400):
+            raise ConfigError(f"dpi must be a number in [1, 2400], got {dpi!r}")
+        self.path = Path(path)
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(
+                f"cannot create run directory {self.path}: {exc.strerror or exc}"
+            ) from exc
+        if not os.access(self.path, os.W_OK):
+            raise ConfigError(f"run directory {self.path} is not writable")
+        self._executor = executor
+        self.cache = cache
+        self.progress = progress
+        self.figure_format = figure_format
+        self.dpi = dpi
+        self.cell_stats = {"computed": 0, "resumed": 0}
+
+    @property
+    def executor(self) -> Executor:
+        """The executor of :meth:`grid` (serial unless one was given)."""
+        if self._executor is None:
+            from goalbayes.workflow.executors import SerialExecutor
+
+            self._executor = SerialExecutor()
+        return self._executor
+
+    def __truediv__(self, name: str) -> Path:
+        return self.path / name
+
+    def subdir(self, name: str) -> RunDir:
+        """A run directory below this one sharing its executor, cache, progress and figure
+        settings (and cell counters)."""
+        sub = RunDir(
+            self.path / name,
+            executor=self._executor,
+            cache=self.cache,
+            progress=self.progress,
+            figure_format=self.figure_format,
+            dpi=self.dpi,
+        )
+        sub.cell_stats = self.cell_stats
+        return sub
+
+    def write_json(self, name: str, obj: Any) -> Path:
+        """Atomic JSON file ``name`` (see :func:`~goalbayes.workflow.files.to_jsonable`)."""
+        return atomic_write_json(self.path / name, obj)
+
+    def write_text(self, name: str, text: str) -> Path:
+        """Atomic UTF-8 text file ``name``."""
+        return atomic_write_text(self.path / name, text)
+
+    def write_npz(self, name: str, **arrays: Any) -> Path:
+        """Atomic ``np.savez``."""
+        return atomic_write_bytes(self.path / name, npz_bytes(arrays))
+
+    def write_table(self, name: str, header: Sequence[str] | None, rows: Sequence[Any]) -> Path:
+        """Atomic CSV or Markdown table (by the suffix; see
+        :func:`~goalbayes.workflow.files.write_table`)."""
+        return write_table(self.path / name, header, rows)
+
+    def save_figure(self, name: str, fig: Any) -> Path:
+        """Save and close ``fig`` as ``name`` in the run's figure format and resolution
+        (the suffix of ``name`` is replaced when a format was chosen)."""
+        return save_figure(fig, self.path / name, format=self.figure_format, dpi=self.dpi)
+
+    def record_cache_hits(self, namespace: str, hits: Iterable[bool]) -> None:
+        """Count cache lookups made elsewhere (in grid cells, on workers) into the run's
+        cache counters; no-op without a cache."""
+        if self.cache is not None:
+            self.cache.record_many(namespace, hits)
+
+    def grid(
+        self,
+        fn: Callable[[Any, Any], Mapping[str, Any]],
+        shared: Any,
+        cells: Sequence[tuple[str, Any]],
+        *,
+        name: str = "grid",
+    ) -> dict[str, dict[str, np.ndarray]]:
+        """Run the cells of a grid, each stored as ``cells/<name>/<key>.npz``, resumably.
+
+        A cell whose file exists and reads back is loaded instead of computed (a truncated
+        or garbage file is recomputed), so a killed run started again recomputes only the
+        unfinished cells. Each result is written atomically as soon as it arrives, whatever
+        the order in which the executor finishes cells.
+
+        Args:
+            fn: Module-level (picklable) ``fn(shared, args) -> {name: array-like}``.
+            shared: Read-only object every cell needs, sent to each worker once.
+            cells: ``(key, args)`` pairs; keys are unique file-name-safe strings.
+            name: Sub-folder of ``cells/`` (one per grid of the run).
+
+        Returns:
+            ``{key: {name: ndarray}}`` in the order of ``cells``.
+        """
+        from goalbayes.workflow.executors import progress_bar
+
+        keys = [_check_key(k) for k, _ in cells]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"grid {name!r} has duplicate cell keys")
+        folder = self.path / "cells" / _check_key(name)
+        results: dict[str, dict[str, np.ndarray]] = {}
+        todo = []
+        for key, args in cells:
+            p = folder / f"{key}.npz"
+            if p.exists():
+                try:
+                    results[key] = read_npz(p)
+                    continue
+                except (OSError, ValueError):  # unreadable: recompute
+                    pass
+            todo.append((key, args))
+        self.cell_stats["resumed"] += len(cells) - len(todo)
+        with progress_bar(
+            len(cells), name, enabled=self.progress, initial=len(cells) - len(todo)
+        ) as bar:
+            for key, res in self.executor.map_cells(fn, shared, todo):
+                arrays = {k: np.asarray(v) for k, v in res.items()}
+                atomic_write_bytes(folder / f"{key}.npz", npz_bytes(arrays))
+                results[key] = arrays
+                self.cell_stats["computed"] += 1
+                bar.update()
+        return {k: results[k] for k in keys}
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"

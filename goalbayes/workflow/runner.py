@@ -1,0 +1,177 @@
+"""Running an experiment: :func:`execute` (the library entry) and :func:`script_main` (the
+``python -m goalbayes.experiments.NAME`` entry); docs/design.md §2.
+
+An experiment is a module with a frozen config dataclass (a subclass of
+:class:`~goalbayes.workflow.config.ExperimentConfig`) and a function
+``main(config, run: RunDir) -> dict`` that writes its figures and tables into ``run`` and
+returns the headline numbers. :func:`execute` makes the run directory and writes
+``config.json`` (the effective config), ``manifest.json`` (versions, git commit, seed, wall
+time) and ``summary.json`` (what ``main`` returned), each atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import shutil
+import sys
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from goalbayes.workflow.budget import check_budget
+from goalbayes.workflow.config import ConfigError, ExperimentConfig, config_hash, load_config
+from goalbayes.workflow.files import to_jsonable
+from goalbayes.workflow.rundir import (
+    RunDir,
+    RunLock,
+    is_run_directory,
+    manifest,
+    remove_stale_temporaries,
+)
+
+if TYPE_CHECKING:
+    from goalbayes.workflow.cache import Cache
+    from goalbayes.workflow.executors import Executor
+
+__all__ = ["default_run_path", "execute", "script_main"]
+
+
+def default_run_path(
+    name: str, config: ExperimentConfig | None = None, root: str | os.PathLike = "runs"
+) -> Path:
+    """``runs/NAME-<config hash>``: the same command resumes the same directory.
+
+    Without a config, a timestamped ``runs/NAME-YYYYmmdd-HHMMSS``.
+    """
+    if config is not None:
+        return Path(root) / f"{name}-{config_hash(config, length=10)}"
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path(root) / f"{name}-{stamp}"
+
+
+def _config_diff(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
+    keys = set(old) | set(new)
+    return sorted(k for k in keys if old.get(k, object()) != new.get(k, object()))
+
+
+def execute(
+    name: str,
+    main: Callable[[Any, RunDir], Mapping[str, Any]],
+    config: ExperimentConfig,
+    out: str | os.PathLike | None = None,
+    *,
+    executor: Executor | None = None,
+    cache: Cache | None = None,
+    progress: bool | None = None,
+    fresh: bool = False,
+    figure_format: str | None = None,
+    dpi: float | None = None,
+) -> tuple[RunDir, dict[str, Any]]:
+    """Run ``main(config, run)`` in a run directory and record config, manifest and summary.
+
+    Re-running into a directory that holds the same config resumes it (finished grid
+    cells are kept); a directory holding a different config is refused, unless
+    ``fresh`` (its stored cells are then deleted first, if it is a run directory).
+
+    Args:
+        name: Experiment name.
+        main: ``main(config, run) -> summary``.
+        config: The effective config (saved as ``config.json``).
+        out: Run directory (default :func:`default_run_path` of the config); not empty.
+        executor: Executor of the run's grids (default serial).
+        cache: Cache of intermediate values (default none).
+        progress: Progress bars on/off (default: on a terminal only).
+        fresh: Discard stored cells and any previous config in ``out``.
+        figure_format: Figure format (``png``, ``pdf``, ``svg``; default png).
+        dpi: Resolution of raster figures (default 120).
+
+    Returns:
+        The run directory and the summary dict.
+
+    Raises:
+        ConfigError: Bad run directory, a run in use, a different config in ``out``, or a
+            config that cannot fit this machine (:func:`~goalbayes.workflow.budget.check_budget`,
+            checked before anything is written).
+    """
+    if out is not None and str(out).strip() == "":
+        raise ConfigError("the run directory must not be empty (use --out DIR)")
+    check_budget(config)
+    run = RunDir(
+        out if out is not None else default_run_path(name, config),
+        executor=executor,
+        cache=cache,
+        progress=progress,
+        figure_format=figure_format,
+        dpi=dpi,
+    )
+    effective = to_jsonable({"experiment": name, **config.to_dict()})
+    with RunLock(run.path):
+        remove_stale_temporaries(run.path)
+        previous = run / "config.json"
+        if previous.exists() and not fresh:
+            try:
+                old = json.loads(previous.read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                old = None
+            if old != json.loads(json.dumps(effective)):
+                diff = _config_diff(old, effective) if isinstance(old, dict) else ["config.json"]
+                raise ConfigError(
+                    f"run directory {run.path} holds a run with a different config "
+                    f"({', '.join(diff)}); use another --out or --fresh"
+                )
+        if fresh and is_run_directory(run.path):
+            shutil.rmtree(run / "cells", ignore_errors=True)
+        run.write_json("config.json", effective)
+        start = time.perf_counter()
+        started = _dt.datetime.now(_dt.UTC).isoformat()
+        summary = dict(main(config, run))
+        wall = time.perf_counter() - start
+        run.write_json("summary.json", summary)
+        extra: dict[str, Any] = {"cells": dict(run.cell_stats)}
+        if executor is not None:
+            extra.update(executor.describe())
+        if cache is not None:
+            extra["cache"] = cache.stats()
+        run.write_json(
+            "manifest.json",
+            manifest(
+                config.seed, experiment=name, started=started, wall_time_s=round(wall, 3), **extra
+            ),
+        )
+    return run, summary
+
+
+def script_main(
+    name: str,
+    config_cls: type[ExperimentConfig],
+    main: Callable[[Any, RunDir], Mapping[str, Any]],
+    argv: list[str] | None = None,
+) -> int:
+    """``python -m goalbayes.experiments.<name> [--smoke] [--seed N] [--config F] [--out D]``.
+
+    Returns:
+        The exit code: 0, or 2 after a one-line ``error: ...`` on stderr.
+    """
+    parser = argparse.ArgumentParser(prog=f"python -m goalbayes.experiments.{name}")
+    parser.add_argument("--smoke", action="store_true", help="seconds-long CI variant")
+    parser.add_argument("--seed", type=int, default=None, help="override the config seed")
+    parser.add_argument("--config", default=None, help="TOML config file")
+    parser.add_argument("--out", default=None, help="run directory (default runs/NAME-HASH)")
+    args = parser.parse_args(argv)
+    try:
+        cfg = load_config(config_cls, args.config) if args.config else config_cls()
+        if args.smoke:
+            cfg = cfg.smoke()
+        if args.seed is not None:
+            cfg = cfg.replace(seed=args.seed)
+        run, summary = execute(name, main, cfg, args.out)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(to_jsonable(summary), indent=2, sort_keys=True))
+    print(f"run directory: {run.path}")
+    return 0

@@ -1,0 +1,147 @@
+"""Hostile inputs to run directories (issue 15, "Data loss"): nothing outside a run's own
+files is deleted, the lock cannot be held twice, bad cells are recomputed."""
+
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import json
+import subprocess
+import sys
+
+import pytest
+
+from goalbayes.workflow import ConfigError, ExperimentConfig, RunDir, execute
+from goalbayes.workflow.files import TEMP_SUFFIX as TEMP
+from goalbayes.workflow.rundir import RunLock, is_run_directory, remove_stale_temporaries
+
+
+@dataclasses.dataclass(frozen=True)
+class Cfg(ExperimentConfig):
+    n: int = 2
+
+
+def _cell(shared, args):
+    return {"x": [args]}
+
+
+def _main(cfg, run: RunDir):
+    res = run.grid(_cell, None, [(f"c{i}", i) for i in range(cfg.n)], name="g")
+    return {"total": int(sum(r["x"][0] for r in res.values()))}
+
+
+def test_out_onto_a_users_folder_deletes_none_of_its_hidden_tmp_files(tmp_path):
+    """`--out` onto an existing folder deleted every hidden *.tmp below it (rglob)."""
+    home = tmp_path / "home"
+    (home / "project" / "deep").mkdir(parents=True)
+    mine = [
+        home / ".notes.tmp",
+        home / ".draft.abcd1234.tmp",  # even one named like a temporary of ours
+        home / "project" / ".x.tmp",
+        home / "project" / "deep" / ".y.abcdefgh.tmp",
+    ]
+    for p in mine:
+        p.write_text("precious")
+    execute("toy", _main, Cfg(), home)
+    assert all(p.read_text() == "precious" for p in mine)
+    # inside the run directory, later runs still leave the user's files alone
+    execute("toy", _main, Cfg(), home)
+    assert all(p.exists() for p in mine)
+
+
+def test_stale_temporaries_only_the_runs_own(tmp_path):
+    run = tmp_path / "run"
+    execute("toy", _main, Cfg(), run)
+    assert is_run_directory(run)
+    ours = [run / f".summary.json.k3j4h5g6{TEMP}", run / "cells" / "g" / f".c0.npz.abcdefgh{TEMP}"]
+    theirs = [
+        run / ".notes.tmp",
+        run / "cells" / ".x.abcdefgh.tmp",
+        run / "sub" / ".z.abcdefgh.tmp",
+    ]
+    for p in ours + theirs:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text("x")
+    assert remove_stale_temporaries(run) == 2
+    assert not any(p.exists() for p in ours) and all(p.exists() for p in theirs)
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    (plain / f".a.abcdefgh{TEMP}").write_text("x")
+    assert remove_stale_temporaries(plain) == 0 and (plain / f".a.abcdefgh{TEMP}").exists()
+
+
+def test_fresh_keeps_a_cells_folder_that_is_not_a_runs(tmp_path):
+    """`--fresh` deleted a cells/ directory that was not a run's."""
+    folder = tmp_path / "data"
+    (folder / "cells").mkdir(parents=True)
+    (folder / "cells" / "microscopy.tif").write_text("years of work")
+    execute("toy", _main, Cfg(), folder, fresh=True)
+    assert (folder / "cells" / "microscopy.tif").read_text() == "years of work"
+    # of a real run, --fresh does discard the stored cells
+    run = tmp_path / "run"
+    execute("toy", _main, Cfg(), run)
+    _, _ = execute("toy", _main, Cfg(n=3), run, fresh=True)
+    assert json.loads((run / "manifest.json").read_text())["cells"]["resumed"] == 0
+
+
+@pytest.mark.parametrize("out", ["", " "])
+def test_empty_out_is_refused(tmp_path, monkeypatch, out):
+    """`--out ""` made the current directory the run directory."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ConfigError, match="must not be empty"):
+        execute("toy", _main, Cfg(), out)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_lock_file_is_kept_so_two_holders_are_impossible(tmp_path):
+    """The lock's file was unlinked before unlocking: a second process could then lock a
+    new file of the same name while a third still held the old one."""
+    run = tmp_path / "run"
+    run.mkdir()
+    with RunLock(run):
+        with pytest.raises(ConfigError, match="in use by another process"):
+            with RunLock(run):
+                pass
+    assert (run / ".lock").exists()  # kept after release
+    inode = (run / ".lock").stat().st_ino
+    with RunLock(run) as lock:
+        assert (run / ".lock").stat().st_ino == inode  # the same file every time
+        code = (
+            "import fcntl, sys; fh = open(sys.argv[1], 'a');"
+            "fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)"
+        )
+        other = subprocess.run([sys.executable, "-c", code, str(lock.path)], capture_output=True)
+        assert other.returncode != 0 and b"BlockingIOError" in other.stderr
+    fh = open(run / ".lock", "a")  # noqa: SIM115
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)  # free again
+    finally:
+        fh.close()
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "empty", "npy", "pickle"])
+def test_a_damaged_cell_is_recomputed(tmp_path, damage):
+    """A truncated cell .npz on resume raised BadZipFile."""
+    import numpy as np
+
+    run = tmp_path / "run"
+    execute("toy", _main, Cfg(n=3), run)
+    cell = run / "cells" / "g" / "c1.npz"
+    data = cell.read_bytes()
+    if damage == "truncate":
+        cell.write_bytes(data[: len(data) // 2])
+    elif damage == "garbage":
+        cell.write_bytes(b"\x00" * 100)
+    elif damage == "empty":
+        cell.write_bytes(b"")
+    elif damage == "npy":
+        with open(cell, "wb") as fh:
+            np.save(fh, np.arange(3))
+    else:
+        np.savez(open(cell, "wb"), x=np.array([object()], dtype=object))  # noqa: SIM115
+    _, summary = execute("toy", _main, Cfg(n=3), run)
+    assert summary == {"total": 3}
+    assert json.loads((run / "manifest.json").read_text())["cells"] == {
+        "computed": 1,
+        "resumed": 2,
+    }
