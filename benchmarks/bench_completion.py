@@ -10,7 +10,7 @@ import tempfile
 import time
 
 from goalbayes.experiments import fig10_completion
-from goalbayes.workflow.runs import RunDir
+from goalbayes.workflow import RunDir
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -1,8 +1,10 @@
 """Experiments: one module per paper figure or table.
 
 Each module defines ``NAME``, ``DESCRIPTION``, a frozen ``Config`` (a
-:class:`goalbayes.runs.ExperimentConfig` with a ``smoke()`` variant) and
-``main(config, run) -> dict``; run one with ``goalbayes run NAME`` or
+:class:`goalbayes.workflow.ExperimentConfig` with a ``smoke()`` variant) and
+``main(config, run) -> dict``; a paper figure (a name starting with ``fig``) also declares
+``PAPER`` (what the paper reports) and ``report_rows(summary)`` (its rows of
+``report.md``, see :mod:`goalbayes.workflow.report`). Run one with ``goalbayes run NAME`` or
 ``python -m goalbayes.experiments.NAME``. Every module must be listed here: a test runs
 each listed experiment in smoke mode and fails on a module that is not listed.
 """
@@ -18,17 +20,25 @@ EXPERIMENTS: dict[str, str] = {
         "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"
     ),
     "fig06_recognition": "Figs. 6-8: recognising goal-failed vs goal-achieved actions by feature",
+    "recognition_sensitivity": (
+        "Figs. 6-8 sensitivity: recognition accuracy over sigma, K and method variants"
+    ),
     "fig10_completion": (
         "Fig. 10: DoF-dynamics log-likelihood over the goal G, three imitator bodies"
     ),
     "fig11_hypothetical_bounds": "Fig. 11: log-likelihood over G under hypothetical bounds",
     "fig12_single_shot": "Fig. 12: single-shot completion from 30 one-swing demonstrations",
     "completion_ablations": "Ablation table of Fig. 10: K, noise, lags, pseudocount, direction",
+    "completion_seeds": "Fig. 10 over held-out demonstration seeds: correct-sign rate and median t",
     "fig13_irl": "Fig. 13: MaxEnt IRL reward map of the goal-failed demonstration (64 x 64)",
     "irl_vs_dof": "Bayesian IRL vs the DoF goal model: P(G < theta_min) and posterior means",
     "goal_posterior": "Main job: posterior over the goal G of a demonstration (grid/SVI/IS)",
     "goal_targets": "P(G < theta_min) over demonstration seeds, goal-failed vs goal-achieved",
     "sbc_goal": "Simulation-based calibration of the goal posterior (rank histograms)",
+    "arm_recognition": (
+        "Arm Simulation I: recognising goal-failed vs goal-achieved reaches by feature"
+    ),
+    "arm_completion": "Arm Simulation II: DoF-dynamics likelihood and P(goal beyond the wall)",
 }
 
 

@@ -1,7 +1,8 @@
 """Ablations of the completion experiment (Fig. 10): one setting changed at a time.
 
 Rows vary K (``n_neighbors``), the noise sigma, the embedding lags and the pseudocount
-around the base config; each row reruns Fig. 10 in every condition with
+around the base config; each row reruns Fig. 10's computation
+(:func:`goalbayes.symbols.completion.completion_study`) in every condition with
 ``num_actions`` actions per goal and reports the t statistic of the mimic direction
 (G < theta_min vs G >= theta_min) and the model direction's per-transition gap
 ``mean_below - mean_above`` (positive = correct sign).
@@ -12,9 +13,10 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-from goalbayes.experiments import fig10_completion
-from goalbayes.experiments._completion import CompletionConfig, table_csv, table_markdown
-from goalbayes.workflow.runs import ConfigError, RunDir, script_main
+from goalbayes.symbols.completion import CompletionConfig, completion_study
+from goalbayes.workflow import ConfigError, RunDir, script_main
+from goalbayes.workflow.files import write_table
+from goalbayes.workflow.timing import Timer
 
 NAME = "completion_ablations"
 DESCRIPTION = "Ablation table of Fig. 10: K, noise, lags, pseudocount, direction"
@@ -29,6 +31,7 @@ class Config(CompletionConfig):
     noise_std_values: tuple[float, ...] = (0.3, 1.0, 3.0)
     embedding_lags_values: tuple[int, ...] = (5, 10, 20)
     pseudocount_values: tuple[float, ...] = (0.01, 0.5, 2.0)
+    seed: int = 1000  # a tuning study (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
@@ -42,11 +45,8 @@ class Config(CompletionConfig):
                 raise ConfigError(f"{name} must be positive")
 
     def smoke(self) -> Config:
-        quick = fig10_completion.Config().smoke()
-        names = {f.name for f in dataclasses.fields(CompletionConfig)} - {"seed", "conditions"}
         return dataclasses.replace(
-            self,
-            **{n: getattr(quick, n) for n in names},
+            super().smoke(),
             n_neighbors_values=(5,),
             noise_std_values=(),
             embedding_lags_values=(5,),
@@ -57,7 +57,7 @@ class Config(CompletionConfig):
 
 def _base(config: Config) -> CompletionConfig:
     names = {f.name for f in dataclasses.fields(CompletionConfig)}
-    return fig10_completion.Config(**{n: getattr(config, n) for n in names})
+    return CompletionConfig(**{n: getattr(config, n) for n in names})
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -80,18 +80,18 @@ def main(config: Config, run: RunDir) -> dict:
     for label, field, value in settings:
         cfg = base if field is None else dataclasses.replace(base, **{field: value})
         sub = run.subdir("rows/" + (label if field is None else f"{field}={value}"))
-        res = fig10_completion.main(cfg, sub)
+        res = completion_study(cfg, sub, Timer())
         entry = {"setting": label, "value": value}
         for cond in config.conditions:
             entry[f"t_{cond}"] = res["conditions"][cond]["t"]
             md = res["model_direction"][cond]
             entry[f"model_gap_{cond}"] = md["mean_below"] - md["mean_above"]
-        entry["n_components"] = res["mixture"]["n_components"]
+        entry["n_components"] = int(res["likelihood"].mixture.n_components_)
         summary_rows.append(entry)
         rows.append([entry[k] for k in entry])
     header = list(summary_rows[0])
-    run.write_text("ablations.csv", table_csv(header, rows))
-    run.write_text("ablations.md", table_markdown(header, rows))
+    for suffix in (".csv", ".md"):
+        write_table(run / f"ablations{suffix}", header, rows)
     fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
     labels = [
         f"{r['setting']}={r['value']}" if r["value"] is not None else "base" for r in summary_rows
@@ -104,9 +104,12 @@ def main(config: Config, run: RunDir) -> dict:
             width,
             label=cond,
         )
-    ax.axhline(10, ls="--", c="k", lw=0.8)
+    ax.axhline(10, ls="--", c="k", lw=0.8, label="t = 10")
     ax.set_xticks([j + width for j in range(len(rows))], labels, rotation=45, ha="right")
-    ax.set(ylabel="t (mimic, G < theta_min vs >=)", title="completion ablations")
+    ax.set(
+        ylabel="t statistic, goals below vs above the bound",
+        title="Completion with one setting changed at a time",
+    )
     ax.legend(fontsize=8)
     run.save_figure("ablations.png", fig)
     return {"rows": summary_rows, "num_actions": config.num_actions}

@@ -12,39 +12,40 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
-from goalbayes.sim.pendulum import EnergyController, Pendulum, degree_of_optimality, simulate
-from goalbayes.workflow.runs import ConfigError, ExperimentConfig, RunDir, script_main
+from goalbayes.sim import degree_of_optimality
+from goalbayes.symbols.completion import DemonstrationConfig
+from goalbayes.workflow import ConfigError, RunDir, report, script_main
 
 NAME = "fig04_demonstrations"
 DESCRIPTION = "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"
+PAPER = "goal-failed demonstrator keeps hitting the bound; goal-achieved swings up to theta_min"
+_PAPER_ROWS = {"goal_failed": "keeps hitting the bound", "goal_achieved": "stops at theta_min"}
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(ExperimentConfig):
-    """Fig. 4 settings (paper defaults; see docs/science.md §3)."""
+class Config(DemonstrationConfig):
+    """Fig. 4 settings (paper defaults; see docs/science.md §3).
 
-    theta_min: float = math.pi / 8
-    noise_std: float = 1.0
-    duration: float = 60.0
-    transient: float = 10.0
-    dt: float = 0.01
+    Attributes:
+        backend: Simulation backend; the eager reference, as when the figure was made.
+        num_trials: Trials per demonstrator.
+        plot_seconds: Seconds of each trial shown.
+    """
+
+    backend: str = "eager"
     num_trials: int = 5
     plot_seconds: float = 10.0
-    seed: int = 1
+    seed: int = 10000  # held out (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
         if not 0.0 < self.theta_min < math.pi:
             raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
-        if self.noise_std < 0:
-            raise ConfigError(f"noise_std must be >= 0, got {self.noise_std}")
-        if self.dt <= 0:
-            raise ConfigError(f"dt must be > 0, got {self.dt}")
-        if not 0 <= self.transient < self.duration:
-            raise ConfigError(f"transient must be in [0, duration), got {self.transient}")
         if self.num_trials < 1:
             raise ConfigError(f"num_trials must be >= 1, got {self.num_trials}")
         if self.plot_seconds <= 0:
@@ -63,28 +64,18 @@ def main(config: Config, run: RunDir) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    body = Pendulum(theta_min=config.theta_min, noise_std=config.noise_std)
-    demos = {
-        "goal_failed": EnergyController(0.0),
-        "goal_achieved": EnergyController(config.theta_min),
-    }
+    body = config.demo_body()
+    demos = {"goal_failed": config.goal_failed, "goal_achieved": config.goal_achieved}
     kept_minutes = (config.duration - config.transient) / 60.0
     summary: dict = {"theta_min": config.theta_min, "demonstrators": {}}
     fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), constrained_layout=True)
-    for row, (name, ctrl) in enumerate(demos.items()):
+    for row, (name, goal) in enumerate(demos.items()):
         seed = config.seed if name == "goal_failed" else config.seed + 1
-        traj = simulate(
-            body,
-            ctrl,
-            duration=config.duration,
-            dt=config.dt,
-            num_trials=config.num_trials,
-            seed=seed,
-        ).drop(config.transient)
+        traj = config.demonstration(goal, seed, num_trials=config.num_trials)
         energy = traj.energy().numpy()
-        target = body.mass * body.gravity * body.length * (math.cos(ctrl.goal) - 1.0)
+        target = body.mass * body.gravity * body.length * (math.cos(goal) - 1.0)
         summary["demonstrators"][name] = {
-            "goal": ctrl.goal,
+            "goal": goal,
             "target_energy": target,
             "hits_per_minute": float(traj.hits.double().mean() / kept_minutes),
             "clamped_fraction": float(traj.clamped.double().mean()),
@@ -103,35 +94,50 @@ def main(config: Config, run: RunDir) -> dict:
         ax = axes[row, 0]
         ax.plot(t, th, lw=0.8)
         for s in (-1, 1):
-            ax.axhline(s * config.theta_min, ls="--", c="k", lw=0.8)
+            label = "bound ±theta_min" if s > 0 else None
+            ax.axhline(s * config.theta_min, ls="--", c="k", lw=0.8, label=label)
+        ax.legend(loc="lower right", fontsize=8)
         ax.set(
             xlabel="time (s)",
             ylabel="angle (rad)",
             ylim=(-math.pi, math.pi),
-            title=f"{name.replace('_', '-')} (G = {ctrl.goal:.3f})",
+            title=f"{name.replace('_', '-')} demonstrator (goal G = {goal:.3f})",
         )
         ax = axes[row, 1]
         ax.plot(t, en, lw=0.8)
-        ax.axhline(target, ls=":", c="C3", lw=1, label="E(G, 0)")
+        ax.axhline(target, ls=":", c="C3", lw=1, label="energy at rest at the goal")
         ax.axhline(
             body.mass * body.gravity * body.length * (math.cos(config.theta_min) - 1),
             ls="--",
             c="k",
             lw=0.8,
-            label="E(theta_min, 0)",
+            label="energy at rest at the bound",
         )
         ax.set(xlabel="time (s)", ylabel="mechanical energy")
         ax.legend(loc="lower right", fontsize=8)
         ax = axes[row, 2]
         ax.plot(th, om, lw=0.5)
         for s in (-1, 1):
-            ax.axvline(s * config.theta_min, ls="--", c="k", lw=0.8)
+            label = "bound ±theta_min" if s > 0 else None
+            ax.axvline(s * config.theta_min, ls="--", c="k", lw=0.8, label=label)
+        ax.legend(loc="lower right", fontsize=8)
         ax.set(xlabel="angle (rad)", ylabel="angular velocity (rad/s)", xlim=(-math.pi, math.pi))
     run.save_figure("fig04_demonstrations.png", fig)
     summary["figure"] = "fig04_demonstrations.png"
     summary["samples_per_trial"] = int(traj.num_steps)
     summary["num_trials"] = config.num_trials
     return summary
+
+
+def report_rows(summary: Mapping[str, Any]) -> list[report.Row]:
+    """Collisions per minute and the smallest angle reached, per demonstrator."""
+    rows = []
+    for who, paper in _PAPER_ROWS.items():
+        d = report.lookup(summary, "demonstrators", who) or {}
+        hits = report.fmt_num(d.get("hits_per_minute"))
+        closest = report.fmt_num(d.get("min_abs_wrapped_angle"))
+        rows.append((f"{who}: hits per minute / min abs angle", paper, f"{hits} / {closest}"))
+    return rows
 
 
 if __name__ == "__main__":

@@ -11,26 +11,27 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+from collections.abc import Mapping
+from typing import Any
 
-from goalbayes.experiments._completion import (
+from goalbayes.symbols.completion import (
     CompletionConfig,
-    Timer,
     add_cell_times,
     candidate_cells,
+    candidate_seed,
     counts_cell,
+    curves_from_counts,
     demo_likelihood,
     plot_curves,
     split_test,
-)
-from goalbayes.experiments.fig10_completion import (
-    candidate_seed,
-    curves_from_counts,
     stack_counts,
 )
-from goalbayes.workflow.runs import ConfigError, RunDir, script_main
+from goalbayes.workflow import ConfigError, RunDir, report, script_main
+from goalbayes.workflow.timing import Timer
 
 NAME = "fig11_hypothetical_bounds"
 DESCRIPTION = "Fig. 11: log-likelihood over G under hypothetical bounds"
+PAPER = "same tendency: goals below the (hypothetical) bound preferred"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,16 +50,7 @@ class Config(CompletionConfig):
             raise ConfigError("hypothetical_bounds must lie in [0, pi)")
 
     def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            duration=20.0,
-            transient=5.0,
-            goal_step=0.15,
-            num_actions=2,
-            max_components=3,
-            embedding_lags=10,
-            hypothetical_bounds=(0.19, math.pi / 8),
-        )
+        return dataclasses.replace(super().smoke(), hypothetical_bounds=(0.19, math.pi / 8))
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -86,7 +78,7 @@ def main(config: Config, run: RunDir) -> dict:
         for bound in config.hypothetical_bounds:
             cells += candidate_cells(
                 config,
-                run,
+                run.cache,
                 "same",
                 candidate_seed(config, "same", bound),
                 theta_min=bound,
@@ -110,8 +102,8 @@ def main(config: Config, run: RunDir) -> dict:
                 "split_at_true_bound": split_test(ll, goals, config.theta_min),
             }
         out[f"G={g:g}"] = per_bound
-        plot_curves(ax, goals, curves, config.theta_min)
-        ax.set_title(f"demonstration G = {g:g} (true bound pi/8 dashed)")
+        plot_curves(ax, goals, curves, config.theta_min, bound_label="true bound pi/8")
+        ax.set_title(f"Demonstration with goal G = {g:g}, imitated under other bounds")
         run.write_npz(
             f"fig11_loglik_G{g:g}.npz",
             goals=goals,
@@ -124,6 +116,23 @@ def main(config: Config, run: RunDir) -> dict:
         "timing_s": timer.rounded(),
         "figure": "fig11_hypothetical_bounds.png",
     }
+
+
+def report_rows(summary: Mapping[str, Any]) -> list[report.Row]:
+    """One row per demonstration and bound: the t-tests split at each bound."""
+    rows = []
+    for demo, per_bound in (report.lookup(summary, "demonstrations") or {}).items():
+        for bound, rec in (per_bound or {}).items():
+            hypothetical = report.fmt_t(report.lookup(rec, "split_at_hypothetical_bound"))
+            true = report.fmt_t(report.lookup(rec, "split_at_true_bound"))
+            rows.append(
+                (
+                    f"demo {demo}, bound {bound}: split at hypothetical / true bound",
+                    "t > 0",
+                    f"{hypothetical} / {true}",
+                )
+            )
+    return rows or [("t-tests", "t > 0", report.NA)]
 
 
 if __name__ == "__main__":

@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
-from goalbayes.experiments._completion import (
+from goalbayes.symbols.completion import (
     CONDITIONS,
     CompletionConfig,
-    Timer,
     add_cell_times,
     candidate_cells,
     demo_likelihood,
@@ -28,10 +29,12 @@ from goalbayes.experiments._completion import (
     single_shot_cell,
     split_test,
 )
-from goalbayes.workflow.runs import ConfigError, RunDir, child_seed, script_main
+from goalbayes.workflow import ConfigError, RunDir, child_seed, report, script_main
+from goalbayes.workflow.timing import Timer
 
 NAME = "fig12_single_shot"
 DESCRIPTION = "Fig. 12: single-shot completion from 30 one-swing demonstrations"
+PAPER = "same tendency as Fig. 10 from single swings"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,13 +53,7 @@ class Config(CompletionConfig):
 
     def smoke(self) -> Config:
         return dataclasses.replace(
-            self,
-            duration=15.0,
-            transient=5.0,
-            goal_step=0.15,
-            num_actions=2,
-            num_demo_swings=6,
-            max_components=3,
+            super().smoke(), duration=15.0, embedding_lags=self.embedding_lags, num_demo_swings=6
         )
 
 
@@ -77,7 +74,7 @@ def main(config: Config, run: RunDir) -> dict:
     for cond in config.conditions:
         cells += candidate_cells(
             config,
-            run,
+            run.cache,
             cond,
             child_seed(config.seed, "single-shot", cond),
             single_swing=True,
@@ -96,12 +93,12 @@ def main(config: Config, run: RunDir) -> dict:
         summary[cond] = split_test(ll, goals, config.theta_min)
         lengths = np.concatenate([results[k]["swing_samples"] for k in keys])
         summary[cond]["mean_swing_samples"] = float(np.mean(lengths))
-    labels = {k: f"{k} (m, l) = {CONDITIONS[k]}" for k in curves}
+    labels = {k: f"{k}: (m, l) = ({CONDITIONS[k][0]:g}, {CONDITIONS[k][1]:g})" for k in curves}
     fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
     plot_curves(ax, goals, {labels[k]: v for k, v in curves.items()}, config.theta_min)
     ax.set_title(
-        f"single shot: {config.num_demo_swings} demonstration swings, "
-        f"{config.num_actions} one-swing candidates per G"
+        f"Single swings: {config.num_demo_swings} demonstrated, "
+        f"{config.num_actions} imitated per goal"
     )
     run.save_figure("fig12_single_shot.png", fig)
     run.write_npz("fig12_loglik.npz", goals=goals, **curves)
@@ -113,6 +110,18 @@ def main(config: Config, run: RunDir) -> dict:
         "mixture_dimensions": likelihood.mixture.dimensions_.tolist(),
         "figure": "fig12_single_shot.png",
     }
+
+
+def report_rows(summary: Mapping[str, Any]) -> list[report.Row]:
+    """The single-shot t-test per imitator body."""
+    return [
+        (
+            f"{cond}: single-shot t-test",
+            "t > 0 (same tendency)",
+            report.fmt_t(report.lookup(summary, "conditions", cond)),
+        )
+        for cond in ("same", "mass4", "length2")
+    ]
 
 
 if __name__ == "__main__":

@@ -14,28 +14,33 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from scipy.stats import spearmanr
 
-from goalbayes.irl.maxent import START_STATES, fit_maxent_irl
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.workflow.runs import ConfigError, ExperimentConfig, RunDir, child_seed, script_main
+from goalbayes.irl import START_STATES, fit_maxent_irl
+from goalbayes.symbols.completion import DemonstrationConfig
+from goalbayes.workflow import ConfigError, RunDir, child_seed, report, script_main
 
 NAME = "fig13_irl"
 DESCRIPTION = "Fig. 13: MaxEnt IRL reward map of the goal-failed demonstration (64 x 64 tiles)"
+PAPER = "MaxEnt IRL: highest reward at the bounds (±pi/8, 0), low reward at G = 0"
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(ExperimentConfig):
-    """Fig. 13 settings (paper section 4.4; the IRL choices are documented in irl.py)."""
+class Config(DemonstrationConfig):
+    """Fig. 13 settings (paper section 4.4; the IRL choices are documented in goalbayes.irl).
+
+    Attributes:
+        goal: The demonstrator's goal (0: goal-failed).
+        backend: Simulation backend; the eager reference, as when the figure was made.
+        num_trials: Demonstration trials.
+    """
 
     goal: float = 0.0
-    theta_min: float = math.pi / 8
-    noise_std: float = 1.0
-    duration: float = 60.0
-    transient: float = 10.0
-    dt: float = 0.01
+    backend: str = "eager"
     num_trials: int = 1
     tiles: tuple[int, int] = (64, 64)
     every: int = 3
@@ -46,20 +51,12 @@ class Config(ExperimentConfig):
     l2: float = 1e-4
     tol: float = 1e-3
     max_iter: int = 500
-    seed: int = 1
+    seed: int = 10000  # held out (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if not 0.0 <= self.theta_min < math.pi:
-            raise ConfigError(f"theta_min must be in [0, pi), got {self.theta_min}")
         if not math.isfinite(self.goal):
             raise ConfigError(f"goal must be finite, got {self.goal}")
-        if self.noise_std < 0:
-            raise ConfigError(f"noise_std must be >= 0, got {self.noise_std}")
-        if self.dt <= 0:
-            raise ConfigError(f"dt must be > 0, got {self.dt}")
-        if not 0 <= self.transient < self.duration:
-            raise ConfigError(f"transient must be in [0, duration), got {self.transient}")
         for key in ("num_trials", "every", "num_actions", "samples_per_tile", "max_iter"):
             if getattr(self, key) < 1:
                 raise ConfigError(f"{key} must be >= 1, got {getattr(self, key)}")
@@ -95,15 +92,7 @@ def main(config: Config, run: RunDir) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    body = Pendulum(theta_min=config.theta_min, noise_std=config.noise_std)
-    demo = simulate(
-        body,
-        EnergyController(config.goal),
-        duration=config.duration,
-        dt=config.dt,
-        num_trials=config.num_trials,
-        seed=config.seed,
-    ).drop(config.transient)
+    demo = config.demonstration(config.goal, config.seed, num_trials=config.num_trials)
     res = fit_maxent_irl(
         demo,
         tiles=config.tiles,
@@ -161,16 +150,19 @@ def main(config: Config, run: RunDir) -> dict:
     fig.colorbar(im2, ax=axes[1], label="log10 visit frequency (demonstration)")
     for ax in axes:
         for s in (-1, 1):
-            ax.axvline(s * config.theta_min, ls="--", c="w", lw=1.0)
+            label = "bound ±theta_min" if s > 0 else None
+            ax.axvline(s * config.theta_min, ls="--", c="w", lw=1.0, label=label)
         ax.plot(best["angle"], best["velocity"], "r+", ms=14, mew=2, label="highest reward")
         ax.plot(config.goal, 0.0, "wx", ms=10, mew=2, label=f"true goal G = {config.goal:g}")
         ax.set(xlabel="angle theta (rad)", ylabel="angular velocity (rad/s)")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[0].set_title(
-        f"IRL reward, goal-failed demonstration (G = {config.goal:g}, "
-        f"theta_min = {config.theta_min:.3f})"
+        f"Reward recovered by inverse RL from the demonstration (G = {config.goal:g})"
     )
-    axes[1].set_title(f"{int(visited.sum())} visited tiles; Spearman(freq, reward) = {rho:.2f}")
+    axes[1].set_title(
+        f"How often the demonstration visits each state ({int(visited.sum())} states; "
+        f"rank correlation with the reward {rho:.2f})"
+    )
     run.save_figure("fig13_irl.png", fig)
 
     return {
@@ -197,6 +189,20 @@ def main(config: Config, run: RunDir) -> dict:
         "fit_seconds": res.seconds,
         "figure": "fig13_irl.png",
     }
+
+
+def report_rows(summary: Mapping[str, Any]) -> list[report.Row]:
+    """Where the reward peaks, the reward at the true goal and that tile's rank."""
+    top = report.lookup(summary, "argmax") or {}
+    goal = report.lookup(summary, "true_goal_tile") or {}
+    angle, velocity = report.fmt_num(top.get("angle")), report.fmt_num(top.get("velocity"))
+    state = f"({angle}, {velocity})" if top else report.NA
+    rank = f"{goal.get('rank')} of {goal.get('num_tiles')}" if goal else report.NA
+    return [
+        ("state (angle, velocity) of maximum reward", "(±pi/8, 0)", state),
+        ("reward at (0, 0)", "low", report.fmt_num(report.lookup(summary, "reward_at_origin"))),
+        ("rank of the true goal's tile (1 = highest reward)", "far from the top", rank),
+    ]
 
 
 if __name__ == "__main__":

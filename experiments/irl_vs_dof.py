@@ -16,51 +16,37 @@ both posteriors per demonstration.
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 
 import numpy as np
 
-from goalbayes.experiments._completion import table_csv, table_markdown
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.irl import irl_goal_posterior
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.workflow.runs import (
-    ConfigError,
-    ExperimentConfig,
-    RunDir,
-    child_seed,
-    regular_grid,
-    script_main,
-)
+from goalbayes.symbols.completion import DemonstrationConfig
+from goalbayes.workflow import ConfigError, RunDir, child_seed, regular_grid, script_main
+from goalbayes.workflow.files import write_table
 
 NAME = "irl_vs_dof"
 DESCRIPTION = "Bayesian IRL vs the DoF goal model: P(G < theta_min) and posterior means"
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(ExperimentConfig):
+class Config(DemonstrationConfig):
     """Settings of the side-by-side comparison."""
 
-    theta_min: float = math.pi / 8
-    noise_std: float = 1.0
-    duration: float = 60.0
-    transient: float = 10.0
     demo_seeds: tuple[int, ...] = (1, 2, 3)
     goal_step: float = 0.05
     goal_max: float = 0.9
     dof_num_trials: int = 8
     irl_tiles: int = 64
-    seed: int = 0
+    seed: int = 10000  # held out (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if not 0 < self.theta_min < math.pi:
+        if self.theta_min <= 0:
             raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
         if not self.demo_seeds:
             raise ConfigError("demo_seeds must not be empty")
-        if self.duration <= self.transient or self.transient < 0:
-            raise ConfigError("need 0 <= transient < duration")
         if self.goal_step <= 0 or self.goal_max <= 0:
             raise ConfigError("goal_step and goal_max must be > 0")
         if self.dof_num_trials < 1 or self.irl_tiles < 4:
@@ -89,10 +75,9 @@ def main(config: Config, run: RunDir) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    body = Pendulum(theta_min=config.theta_min, noise_std=config.noise_std)
     grid = config.grid
     tm = config.theta_min
-    demos = {"goal_failed": 0.0, "goal_achieved": tm}
+    demos = {"goal_failed": config.goal_failed, "goal_achieved": config.goal_achieved}
     rows, records = [], []
     fig, axes = plt.subplots(
         len(demos),
@@ -103,14 +88,7 @@ def main(config: Config, run: RunDir) -> dict:
     )
     for r, (kind, goal) in enumerate(demos.items()):
         for c, s in enumerate(config.demo_seeds):
-            demo = simulate(
-                body,
-                EnergyController(goal),
-                duration=config.duration,
-                seed=child_seed(config.seed, kind, s),
-                backend="numba",
-            )
-            demo = demo.drop(config.transient)
+            demo = config.demonstration(goal, child_seed(config.seed, kind, s))
             dof = infer_goal(demo, grid=grid, seed=s, num_trials=config.dof_num_trials)
             irl = irl_goal_posterior(demo, grid, tiles=(config.irl_tiles, config.irl_tiles), seed=s)
             rec = {
@@ -127,7 +105,7 @@ def main(config: Config, run: RunDir) -> dict:
             g_values, dof_probs = dof.marginal("G")
             ax.plot(g_values, dof_probs, "o-", ms=3, label="DoF model")
             ax.plot(grid, irl.probs, "s-", ms=3, label="Bayesian IRL")
-            ax.axvline(tm, ls="--", c="k", lw=0.8)
+            ax.axvline(tm, ls="--", c="k", lw=0.8, label="bound theta_min")
             ax.set(
                 title=f"{kind.replace('_', '-')} demo, seed {s}",
                 xlabel="goal G (rad)",
@@ -135,8 +113,8 @@ def main(config: Config, run: RunDir) -> dict:
             )
             ax.legend(fontsize=7)
     header = list(records[0])
-    run.write_text("irl_vs_dof.csv", table_csv(header, rows))
-    run.write_text("irl_vs_dof.md", table_markdown(header, rows))
+    for suffix in (".csv", ".md"):
+        write_table(run / f"irl_vs_dof{suffix}", header, rows)
     run.save_figure("irl_vs_dof.png", fig)
 
     def mean_of(kind: str, key: str) -> float:

@@ -1,9 +1,18 @@
 """``goalbayes reproduce``'s report: each of our numbers beside the paper's, with figures.
 
 :func:`write_report` reads ``OUT/<experiment>/summary.json`` of every paper-figure run and
-writes ``OUT/report.md`` (figures embedded by relative path). Experiments that have not
-run, or whose summaries lack a key, show ``n/a``: the report never fails on a missing
-number.
+writes ``OUT/report.md`` (figures embedded by relative path). What a section shows is
+declared by the experiment module itself (this module never imports the experiments; the
+caller passes the modules in):
+
+- ``PAPER``: one line, what the paper reports (docs/science.md §5);
+- ``report_rows(summary) -> list[Row]``: the rows ``(quantity, paper, ours)`` of its table,
+  built with the formatters below (:func:`lookup`, :func:`fmt_num`, :func:`fmt_t`,
+  :func:`fmt_pct`), which show ``n/a`` for a missing number.
+
+A module without ``report_rows`` (or a bare name) gets the first numbers of its summary.
+Experiments that have not run show that they are missing: the report never fails on a
+missing number.
 """
 
 from __future__ import annotations
@@ -11,36 +20,27 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
-from goalbayes.workflow.runs import atomic_write_text
+from goalbayes.workflow.files import atomic_write_text
 
-__all__ = ["PAPER", "build_report", "paper_experiments", "write_report"]
+__all__ = [
+    "NA",
+    "Row",
+    "build_report",
+    "fmt_num",
+    "fmt_pct",
+    "fmt_t",
+    "lookup",
+    "paper_experiments",
+    "write_report",
+]
 
-#: What the paper reports (docs/science.md §5), per experiment.
-PAPER: dict[str, str] = {
-    "fig04_demonstrations": "goal-failed demonstrator keeps hitting the bound; goal-achieved "
-    "swings up to theta_min",
-    "fig06_recognition": "balanced accuracy: angle/velocity/acceleration/jerk/spectrum near "
-    "chance (50%), energy ~95%, pointwise dimension ~92%",
-    "fig10_completion": "t(376) = 39.76, t(375) = 40.93, t(374) = 34.88",
-    "fig11_hypothetical_bounds": "same tendency: goals below the (hypothetical) bound preferred",
-    "fig12_single_shot": "same tendency as Fig. 10 from single swings",
-    "fig13_irl": "MaxEnt IRL: highest reward at the bounds (±pi/8, 0), low reward at G = 0",
-}
-
-_FIG10_PAPER = {"same": "t(376) = 39.76", "mass4": "t(375) = 40.93", "length2": "t(374) = 34.88"}
-_FIG06_PAPER = {
-    "angle": "~50% (chance)",
-    "velocity": "~50% (chance)",
-    "acceleration": "~50% (chance)",
-    "jerk": "~50% (chance)",
-    "power_spectrum": "~50% (chance)",
-    "energy": "~95%",
-    "pointwise_dimension": "~92%",
-}
+#: One row of a report table: ``(quantity, paper, ours)``.
+Row = tuple[str, str, str]
 NA = "n/a"
 
 
@@ -49,8 +49,9 @@ def paper_experiments(registry: Iterable[str]) -> list[str]:
     return sorted(n for n in registry if n.startswith("fig"))
 
 
-# --------------------------------------------------------------------------- lookups
-def _get(d: Any, *path: str) -> Any:
+# --------------------------------------------------------------------------- formatters
+def lookup(d: Any, *path: str) -> Any:
+    """``d[path[0]][path[1]]...``, or None where a key is missing."""
     for p in path:
         if not isinstance(d, Mapping) or p not in d:
             return None
@@ -58,7 +59,8 @@ def _get(d: Any, *path: str) -> Any:
     return d
 
 
-def _num(v: Any, fmt: str = ".3g") -> str:
+def fmt_num(v: Any, fmt: str = ".3g") -> str:
+    """A number formatted with ``fmt`` (``n/a`` for None; other values as ``str``)."""
     if isinstance(v, bool) or v is None:
         return NA if v is None else str(v)
     if isinstance(v, (int, float)):
@@ -66,11 +68,19 @@ def _num(v: Any, fmt: str = ".3g") -> str:
     return str(v)
 
 
-def _t(rec: Any) -> str:
-    t, df = _get(rec, "t"), _get(rec, "df")
+def fmt_t(rec: Any) -> str:
+    """``t(df) = x`` of a t-test record (``{"t": ..., "df": ...}``), or ``n/a``."""
+    t, df = lookup(rec, "t"), lookup(rec, "df")
     if t is None:
         return NA
-    return f"t({df}) = {_num(t, '.2f')}" if df is not None else f"t = {_num(t, '.2f')}"
+    return f"t({df}) = {fmt_num(t, '.2f')}" if df is not None else f"t = {fmt_num(t, '.2f')}"
+
+
+def fmt_pct(v: Any) -> str:
+    """A fraction in [0, 1] as a percentage (values above 1 are taken as percentages)."""
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return NA
+    return f"{100 * v:.1f}%" if v <= 1.0 else f"{v:.1f}%"
 
 
 def _walk(d: Any, prefix: str = "") -> Iterable[tuple[str, Any]]:
@@ -81,114 +91,39 @@ def _walk(d: Any, prefix: str = "") -> Iterable[tuple[str, Any]]:
         yield prefix, d
 
 
-def _pct(v: Any) -> str:
-    if not isinstance(v, (int, float)) or isinstance(v, bool):
-        return NA
-    return f"{100 * v:.1f}%" if v <= 1.0 else f"{v:.1f}%"
-
-
-# --------------------------------------------------------------------------- sections
-Rows = list[tuple[str, str, str]]
-
-
-def _fig04(s: Mapping[str, Any]) -> Rows:
-    rows = []
-    paper = {"goal_failed": "keeps hitting the bound", "goal_achieved": "stops at theta_min"}
-    for who in ("goal_failed", "goal_achieved"):
-        d = _get(s, "demonstrators", who) or {}
-        rows.append(
-            (
-                f"{who}: hits per minute / min abs angle",
-                paper[who],
-                f"{_num(d.get('hits_per_minute'))} / {_num(d.get('min_abs_wrapped_angle'))}",
-            )
-        )
-    return rows
-
-
-def _fig06(s: Mapping[str, Any]) -> Rows:
-    return [
-        (f"{feature} accuracy", paper, _pct(_get(s, "accuracy", feature, "mean")))
-        for feature, paper in _FIG06_PAPER.items()
-    ]
-
-
-def _fig10(s: Mapping[str, Any]) -> Rows:
-    rows = []
-    for cond, paper in _FIG10_PAPER.items():
-        rec = _get(s, "conditions", cond)
-        best = _get(rec, "best_goal")
-        rows.append((f"{cond}: mimic t-test (best G)", paper, f"{_t(rec)} ({_num(best)})"))
-    for cond in _FIG10_PAPER:
-        md = _get(s, "model_direction", cond)
-        rows.append(
-            (f"{cond}: model direction best G", "(not in the paper)", _num(_get(md, "best_goal")))
-        )
-    return rows
-
-
-def _fig11(s: Mapping[str, Any]) -> Rows:
-    rows = []
-    for demo, per_bound in (_get(s, "demonstrations") or {}).items():
-        for bound, rec in (per_bound or {}).items():
-            rows.append(
-                (
-                    f"demo {demo}, bound {bound}: split at hypothetical / true bound",
-                    "t > 0",
-                    f"{_t(_get(rec, 'split_at_hypothetical_bound'))} / "
-                    f"{_t(_get(rec, 'split_at_true_bound'))}",
-                )
-            )
-    return rows or [("t-tests", "t > 0", NA)]
-
-
-def _fig12(s: Mapping[str, Any]) -> Rows:
-    return [
-        (f"{cond}: single-shot t-test", "t > 0 (same tendency)", _t(_get(s, "conditions", cond)))
-        for cond in _FIG10_PAPER
-    ]
-
-
-def _fig13(s: Mapping[str, Any]) -> Rows:
-    top = _get(s, "argmax") or {}
-    goal = _get(s, "true_goal_tile") or {}
-    state = f"({_num(top.get('angle'))}, {_num(top.get('velocity'))})" if top else NA
-    rank = f"{goal.get('rank')} of {goal.get('num_tiles')}" if goal else NA
-    return [
-        ("state (angle, velocity) of maximum reward", "(±pi/8, 0)", state),
-        ("reward at (0, 0)", "low", _num(_get(s, "reward_at_origin"))),
-        ("rank of the true goal's tile (1 = highest reward)", "far from the top", rank),
-    ]
-
-
-_SECTIONS: dict[str, Callable[[Mapping[str, Any]], Rows]] = {
-    "fig04_demonstrations": _fig04,
-    "fig06_recognition": _fig06,
-    "fig10_completion": _fig10,
-    "fig11_hypothetical_bounds": _fig11,
-    "fig12_single_shot": _fig12,
-    "fig13_irl": _fig13,
-}
-
-
-def _scalars(s: Mapping[str, Any], limit: int = 12) -> Rows:
+def _scalars(s: Mapping[str, Any], limit: int = 12) -> list[Row]:
     rows = []
     for path, v in _walk(s):
         if isinstance(v, (int, float)) and not isinstance(v, bool) and "timing" not in path:
-            rows.append((path, "", _num(v)))
+            rows.append((path, "", fmt_num(v)))
         if len(rows) >= limit:
             break
     return rows
 
 
+def _section(entry: str | ModuleType) -> tuple[str, str, Any]:
+    """``(name, paper line, rows function)`` of a name or an experiment module."""
+    if isinstance(entry, str):
+        return entry, NA, _scalars
+    return entry.NAME, getattr(entry, "PAPER", NA), getattr(entry, "report_rows", _scalars)
+
+
 def build_report(
     out: str | os.PathLike,
-    names: Iterable[str],
+    experiments: Iterable[str | ModuleType],
     *,
     smoke: bool = False,
     status: Mapping[str, str] | None = None,
 ) -> str:
-    """The markdown text of the report for the runs in ``out/<name>/``."""
+    """The markdown text of the report for the runs in ``out/<name>/``.
+
+    Args:
+        out: The folder holding one run directory per experiment.
+        experiments: Experiment modules (their ``PAPER`` and ``report_rows`` are used) or
+            bare names (a generic table of the summary's first numbers).
+        smoke: Say that the numbers come from smoke runs.
+        status: name -> state shown for a run without a summary.
+    """
     out = Path(out)
     lines = [
         "# goalbayes: reproduction of Torii & Hidaka (2021)",
@@ -203,18 +138,18 @@ def build_report(
             "pipeline, not the science. Run `goalbayes reproduce` for the paper's settings.",
         ]
     lines.append("")
-    for name in names:
+    for entry in experiments:
+        name, paper, section = _section(entry)
         run = out / name
         try:
             summary = json.loads((run / "summary.json").read_text(encoding="utf-8"))
         except (OSError, ValueError):
             summary = None
         state = (status or {}).get(name, "done" if summary is not None else "missing")
-        lines += [f"## {name}", "", f"Paper: {PAPER.get(name, NA)}", ""]
+        lines += [f"## {name}", "", f"Paper: {paper}", ""]
         if summary is None:
             lines += [f"No results ({state}): {run / 'summary.json'} is missing.", ""]
             continue
-        section = _SECTIONS.get(name, _scalars)
         rows = section(summary)
         lines += ["| quantity | paper | ours |", "|---|---|---|"]
         lines += [f"| {q} | {p} | {o} |" for q, p, o in rows]
@@ -238,12 +173,12 @@ def build_report(
 
 def write_report(
     out: str | os.PathLike,
-    names: Iterable[str],
+    experiments: Iterable[str | ModuleType],
     *,
     smoke: bool = False,
     status: Mapping[str, str] | None = None,
 ) -> Path:
-    """Write ``out/report.md`` (atomically) and return its path."""
+    """Write ``out/report.md`` (atomically) and return its path (see :func:`build_report`)."""
     path = Path(out) / "report.md"
-    atomic_write_text(path, build_report(out, list(names), smoke=smoke, status=status))
+    atomic_write_text(path, build_report(out, list(experiments), smoke=smoke, status=status))
     return path

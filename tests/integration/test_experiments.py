@@ -1,18 +1,41 @@
-"""Every experiment is listed, and every listed experiment runs in smoke mode."""
+"""Every experiment is listed, runs in smoke mode, and its summary has the right shape.
+
+Each experiment runs once per session (``smoke_run`` in tests/conftest.py). The checks are
+the properties a smoke run can show: the keys of experiments/README.md, finite numbers in
+their ranges, and the signs that hold even on tiny grids (e.g. the goal-failed
+demonstrator hits the bound more often than the goal-achieved one; the same-pendulum
+imitator prefers goals below the bound).
+"""
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import goalbayes.experiments as experiments
-from goalbayes.workflow.runs import execute
+from goalbayes.recognition import FEATURES
+from goalbayes.workflow.report import build_report, paper_experiments
 
 EXPERIMENT_DIR = Path(experiments.__file__).parent
+T_RECORD = {"t", "df", "p", "mean_below", "mean_above", "n_below", "n_above", "best_goal"}
 
 
+def finite(*values) -> bool:
+    return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+
+def check_t_record(rec: dict, goals: list[float]) -> None:
+    assert T_RECORD | {"correct_sign"} <= set(rec)
+    assert finite(rec["t"], rec["p"], rec["mean_below"], rec["mean_above"])
+    assert 0.0 <= rec["p"] <= 1.0 and rec["df"] == rec["n_below"] + rec["n_above"] - 2
+    assert rec["correct_sign"] == (rec["t"] > 0) and rec["best_goal"] in goals
+
+
+# --------------------------------------------------------------------------- registry
 def test_every_experiment_module_is_listed():
     modules = {p.stem for p in EXPERIMENT_DIR.glob("*.py") if not p.stem.startswith("_")}
     assert modules == set(experiments.EXPERIMENTS), (
@@ -20,22 +43,223 @@ def test_every_experiment_module_is_listed():
     )
 
 
-@pytest.mark.parametrize("name", sorted(experiments.EXPERIMENTS))
-def test_experiment_smoke_run(name, tmp_path):
-    module = experiments.load(name)
-    assert module.NAME == name and module.DESCRIPTION
-    cfg = module.Config().smoke()
-    run, summary = execute(name, module.main, cfg, tmp_path / name)
-    assert summary, f"{name} returned an empty summary"
-    assert (
-        json.loads((run / "summary.json").read_text())
-        == json.loads(json.dumps(summary, default=float))
-        or (run / "summary.json").exists()
-    )
-    assert (run / "manifest.json").exists() and (run / "config.json").exists()
-    assert list(run.path.glob("*.png")), f"{name} wrote no figure"
-
-
 def test_unknown_experiment():
     with pytest.raises(ValueError, match="unknown experiment"):
         experiments.load("fig99")
+
+
+def test_paper_figures_declare_their_report():
+    for name in paper_experiments(experiments.EXPERIMENTS):
+        module = experiments.load(name)
+        assert isinstance(module.PAPER, str) and module.PAPER
+        assert callable(module.report_rows)
+
+
+def test_experiments_do_not_import_each_other():
+    for path in EXPERIMENT_DIR.glob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        assert "from goalbayes.experiments" not in text, path.name
+        assert "import goalbayes.experiments" not in text, path.name
+
+
+# --------------------------------------------------------------------------- smoke runs
+@pytest.mark.parametrize("name", sorted(experiments.EXPERIMENTS))
+def test_smoke_run_writes_its_files(name, smoke_run):
+    module = experiments.load(name)
+    assert module.NAME == name and module.DESCRIPTION
+    run, summary = smoke_run(name)
+    stored = json.loads((run / "summary.json").read_text())
+    assert stored == json.loads(json.dumps(summary, default=float, allow_nan=True))
+    config = json.loads((run / "config.json").read_text())
+    assert config["experiment"] == name and config["seed"] == module.Config().smoke().seed
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["experiment"] == name and manifest["wall_time_s"] > 0
+    assert list(run.path.glob("*.png")), f"{name} wrote no figure"
+
+
+def test_fig04_demonstrators(smoke_run):
+    _, s = smoke_run("fig04_demonstrations")
+    tm = s["theta_min"]
+    d = s["demonstrators"]
+    for who in ("goal_failed", "goal_achieved"):
+        x = d[who]
+        assert 0.0 <= x["clamped_fraction"] <= 1.0 and 0.0 <= x["degree_of_optimality"] <= 1.0
+        assert x["min_abs_wrapped_angle"] >= tm - 1e-9  # never inside the barrier
+        assert finite(x["mean_energy"], x["sd_energy"], x["target_energy"])
+    assert d["goal_failed"]["goal"] == 0.0 and d["goal_achieved"]["goal"] == pytest.approx(tm)
+    assert d["goal_failed"]["hits_per_minute"] > d["goal_achieved"]["hits_per_minute"]
+    assert d["goal_failed"]["mean_energy"] > d["goal_achieved"]["mean_energy"]
+    assert s["samples_per_trial"] == 1000 and s["num_trials"] == 2
+
+
+def test_fig06_recognition(smoke_run):
+    run, s = smoke_run("fig06_recognition")
+    for f in FEATURES:
+        acc = s["accuracy"][f]
+        assert 0.0 <= acc["mean"] <= 1.0 and acc["sd"] >= 0.0
+        assert set(s["per_class_accuracy"][f]) == {"goal_failed", "goal_achieved"}
+        curve = s["window_accuracy"]["by_feature"][f]["mean"]
+        assert len(curve) == len(s["window_accuracy"]["seconds"])
+        assert all(0.0 <= v <= 1.0 for v in curve)
+    # energy separates the demonstrators even on 10-s actions; the angle does not
+    assert s["accuracy"]["energy"]["mean"] > 0.8 > s["accuracy"]["angle"]["mean"]
+    assert s["accuracy"]["pointwise_dimension"]["mean"] > 0.6
+    assert set(s["targets"]) >= {"pointwise_dimension_ge_90", "energy_ge_90", "all"}
+    for c in ("goal_failed", "goal_achieved"):
+        prof = s["dimension_profile"][c]
+        assert prof["min"] <= prof["below_horizontal"] <= prof["max"]
+        assert s["dimension_models"][c]["n_components_mean"] >= 1
+    assert s["samples_per_action"] == 1000 and "sensitivity" not in s
+    for name in s["figures"] + s["tables"]:
+        assert (run / name).exists(), name
+
+
+def test_recognition_sensitivity(smoke_run):
+    run, s = smoke_run("recognition_sensitivity")
+    (cell,) = s["grid"]
+    assert (cell["noise_std"], cell["n_neighbors"]) == (1.0, 3)
+    assert 0.0 <= cell["mean"] <= 1.0 and 0.0 <= cell["energy_mean"] <= 1.0
+    assert set(s["by_noise"]["1"]) == set(FEATURES) - {"pointwise_dimension"}
+    labels = [r["variant"] for r in s["variants"]]
+    assert labels == ["default", "n_neighbors=2,lags=5"]
+    assert s["variants"][1]["lags"] == 5 and s["variants"][1]["n_neighbors"] == 2
+    # CSV cells holding commas are quoted, so the table reads back
+    import csv
+
+    rows = list(csv.DictReader((run / "variants.csv").read_text().splitlines()))
+    assert [r["variant"] for r in rows] == labels
+
+
+def test_fig10_completion(fig10_smoke):
+    run, s = fig10_smoke
+    goals = s["goals"]
+    assert goals == pytest.approx([0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9])
+    assert set(s["conditions"]) == {"same", "mass4", "length2"}
+    for cond, rec in s["conditions"].items():
+        check_t_record(rec, goals)
+        md = s["model_direction"][cond]
+        assert finite(md["mean_below"], md["mean_above"]) and md["best_goal"] in goals
+    # even 2 actions per goal show the sign for the same pendulum
+    assert s["conditions"]["same"]["t"] > 0
+    mix = s["mixture"]
+    assert mix["n_components"] == len(mix["dimensions"]) == len(mix["weights"])
+    assert sum(mix["weights"]) == pytest.approx(1.0) and min(mix["dimensions"]) > 0
+    assert s["num_candidates"] == len(goals) * 2 * 3
+    curves = np.load(run / "fig10_loglik.npz")
+    assert curves["same"].shape == (len(goals), 2) and np.isfinite(curves["same"]).all()
+    assert (run / "fig10_loglik.csv").exists() and (run / "fig10_loglik.md").exists()
+
+
+def test_fig11_hypothetical_bounds(smoke_run):
+    _, s = smoke_run("fig11_hypothetical_bounds")
+    assert set(s["demonstrations"]) == {"G=0", "G=0.2"}
+    for per_bound in s["demonstrations"].values():
+        assert set(per_bound) == {"0.1900", "0.3927"}
+        for rec in per_bound.values():
+            for split in ("split_at_hypothetical_bound", "split_at_true_bound"):
+                check_t_record(rec[split], s["goals"])
+        # at the true bound the two splits coincide
+        at_true = per_bound["0.3927"]
+        assert at_true["split_at_hypothetical_bound"] == at_true["split_at_true_bound"]
+    assert s["demonstrations"]["G=0"]["0.3927"]["split_at_true_bound"]["t"] > 0
+
+
+def test_fig12_single_shot(smoke_run):
+    _, s = smoke_run("fig12_single_shot")
+    for rec in s["conditions"].values():
+        check_t_record(rec, s["goals"])
+        assert rec["mean_swing_samples"] > 10
+    assert len(s["demo_swing_samples"]) == 6 and min(s["demo_swing_samples"]) > 10
+    assert all(d > 0 for d in s["mixture_dimensions"])
+
+
+def test_completion_ablations(smoke_run):
+    run, s = smoke_run("completion_ablations")
+    rows = s["rows"]
+    assert [(r["setting"], r["value"]) for r in rows] == [
+        ("base", None),
+        ("n_neighbors", 5),
+        ("embedding_lags", 5),
+        ("pseudocount", 2.0),
+    ]
+    for r in rows:
+        assert finite(r["t_same"], r["model_gap_same"]) and r["n_components"] >= 1
+    # the base row is Fig. 10's computation at the same settings
+    assert rows[0]["t_same"] > 0 and s["num_actions"] == 2
+    assert (run / "ablations.csv").exists() and (run / "ablations.md").exists()
+
+
+def test_fig13_irl(smoke_run):
+    _, s = smoke_run("fig13_irl")
+    top = s["argmax"]
+    assert abs(top["angle"]) <= math.pi and top["reward"] == pytest.approx(s["reward_max"])
+    assert s["reward_min"] <= s["reward_at_origin"] <= s["reward_max"]
+    goal = s["true_goal_tile"]
+    assert goal["num_tiles"] == 64 * 64 and 1 <= goal["rank"] <= goal["num_tiles"]
+    assert -1.0 <= s["frequency_reward_spearman"] <= 1.0
+    assert s["converged"] and s["residual"] <= s["tol"]
+    # the frequency-matching reward peaks by the bound, not at the true goal (paper Fig. 13)
+    assert s["argmax_near_bound"] and goal["rank"] > 100
+
+
+def test_goal_posterior(smoke_run):
+    run, s = smoke_run("goal_posterior")
+    assert 0.0 <= s["p_goal_below_theta_min"] <= 1.0
+    assert sum(s["grid_posterior"]) == pytest.approx(1.0)
+    assert len(s["grid_posterior"]) == len(s["grid"])
+    lo, hi = s["hdi_94"]
+    assert s["grid"][0] <= lo <= s["posterior_mean"] <= hi <= s["grid"][-1]
+    assert s["posterior_sd"] > 0 and finite(s["log_evidence"]) and 0 < s["tempering"] <= 1
+    assert s["n_observations"] >= 2 and s["n_symbols"] >= 1
+    assert set(s["comparison"]) == {"goal_beyond_bound", "goal_within_bound"}
+    assert sum(c["weight"] for c in s["comparison"].values()) == pytest.approx(1.0)
+    for name in s["files"]:
+        assert (run / name).exists(), name
+
+
+def test_goal_targets(smoke_run):
+    _, s = smoke_run("goal_targets")
+    for kind in ("goal_failed", "goal_achieved"):
+        rec = s[kind]
+        assert all(0.0 <= p <= 1.0 for p in rec["p_below_grid"] + rec["p_below_grid_fine"])
+        assert 0.0 <= rec["fraction_met"] <= 1.0 and rec["min"] <= rec["mean"] <= rec["max"]
+    # the goal-failed demonstration puts more mass below the bound than the goal-achieved
+    assert s["goal_failed"]["mean"] > s["goal_achieved"]["mean"]
+    agree = s["agreement_importance_vs_grid_fine"]
+    assert 0.0 <= agree["max_abs_dp"] <= 1.0
+
+
+def test_sbc_goal(smoke_run):
+    _, s = smoke_run("sbc_goal")
+    assert s["num_replicates"] + s["num_skipped"] == 2
+    assert set(s["results"]) == {"tau=0.1", "auto"} and s["best_setting"] in s["results"]
+    for res in s["results"].values():
+        assert sum(res["counts"]) == s["num_replicates"] and res["num_bins"] == 2
+        assert 0.0 <= res["p_value"] <= 1.0 and 0.0 <= res["coverage_90"] <= 1.0
+        assert 0.0 <= res["brier_below"] <= 1.0
+    assert 0 < s["auto_tempering_mean"] <= 1
+
+
+def test_irl_vs_dof(smoke_run):
+    _, s = smoke_run("irl_vs_dof")
+    for kind in ("goal_failed", "goal_achieved"):
+        m = s["mean"][kind]
+        for key in ("dof_p_below", "irl_p_below"):
+            assert 0.0 <= m[key] <= 1.0
+        for key in ("dof_mean", "irl_mean"):
+            assert s["grid"][0] <= m[key] <= s["grid"][-1]
+    # the DoF model sees the failed goal below the bound; IRL does not single it out
+    assert s["mean"]["goal_failed"]["dof_p_below"] > s["mean"]["goal_failed"]["irl_p_below"]
+
+
+# --------------------------------------------------------------------------- report
+def test_report_of_the_paper_figures(paper_smoke):
+    names = paper_experiments(experiments.EXPERIMENTS)
+    text = build_report(paper_smoke, [experiments.load(n) for n in names], smoke=True)
+    for name in names:
+        assert f"## {name}" in text and f"![{name}:" in text
+    assert "t(376) = 39.76" in text and "~92%" in text and "(±pi/8, 0)" in text
+    assert "No results" not in text
+    # bare names (no declarations) still give a table of numbers
+    generic = build_report(paper_smoke, ["fig10_completion"])
+    assert "| conditions." in generic

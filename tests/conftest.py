@@ -1,0 +1,64 @@
+"""Session fixtures shared by the test suite.
+
+Every experiment's smoke run is computed at most once per session and shared:
+
+- ``smoke_run(name)`` -> ``(RunDir, summary)``: the experiment's default config
+  ``.smoke()``, serial executor, no cache, in ``<session tmp>/smoke/<name>/`` (the layout
+  of ``goalbayes reproduce``: ``OUT/<name>/``);
+- ``fig10_smoke``: ``smoke_run("fig10_completion")``;
+- ``paper_smoke``: the folder holding the smoke runs of every paper figure (for
+  report.md), after running them.
+
+The run directories are shared: read them, never write into them (copy one with
+``shutil.copytree`` to mutate it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+SmokeRun = Callable[[str], tuple[Any, dict]]
+
+
+@pytest.fixture(scope="session")
+def smoke_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The folder of the session's smoke runs, one sub-folder per experiment."""
+    return tmp_path_factory.mktemp("smoke")
+
+
+@pytest.fixture(scope="session")
+def smoke_run(smoke_root: Path) -> SmokeRun:
+    """``smoke_run(name) -> (RunDir, summary)``, computed once per session."""
+    import goalbayes.experiments as experiments
+    from goalbayes.workflow import execute
+
+    done: dict[str, tuple[Any, dict]] = {}
+
+    def run(name: str) -> tuple[Any, dict]:
+        if name not in done:
+            module = experiments.load(name)
+            done[name] = execute(name, module.main, module.Config().smoke(), smoke_root / name)
+        return done[name]
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def fig10_smoke(smoke_run: SmokeRun) -> tuple[Any, dict]:
+    """The Fig. 10 smoke run ``(RunDir, summary)``."""
+    return smoke_run("fig10_completion")
+
+
+@pytest.fixture(scope="session")
+def paper_smoke(smoke_run: SmokeRun, smoke_root: Path) -> Path:
+    """The folder holding the smoke run of every paper figure (``OUT/<name>/``)."""
+    import goalbayes.experiments as experiments
+    from goalbayes.workflow.report import paper_experiments
+
+    for name in paper_experiments(experiments.EXPERIMENTS):
+        smoke_run(name)
+    return smoke_root
