@@ -7,12 +7,13 @@ them. Units: seconds and radians.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
-import tempfile
 import zipfile
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,11 +21,12 @@ from typing import Any
 import numpy as np
 import torch
 
+from goalbayes._files import atomic_write_bytes
 from goalbayes._validation import check_int
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Param, Pendulum
 from goalbayes.sim.dynamics import energy, wrap_angle
 
-__all__ = ["Trajectory", "one_trial", "read_npz"]
+__all__ = ["Trajectory", "onsets", "one_trial", "read_npz", "start_index", "write_npz"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,9 +88,7 @@ class Trajectory:
     @property
     def hits(self) -> torch.Tensor:
         """``(*batch,)`` number of barrier collisions (a clamp not preceded by one)."""
-        c = self.clamped
-        prev = torch.cat([torch.zeros_like(c[..., :1]), c[..., :-1]], dim=-1)
-        return (c & ~prev).sum(-1)
+        return onsets(self.clamped)
 
     @property
     def wrapped_theta(self) -> torch.Tensor:
@@ -118,15 +118,7 @@ class Trajectory:
 
     def drop(self, seconds: float) -> Trajectory:
         """The trajectory without its first ``seconds`` (samples with ``time >= seconds``)."""
-        seconds = float(seconds)
-        if not math.isfinite(seconds) or seconds < 0:
-            raise ValueError(f"seconds must be finite and >= 0, got {seconds}")
-        start = int(round(seconds / self.dt))
-        if start >= self.num_steps:
-            raise ValueError(
-                f"seconds={seconds} drops every sample of a {self.num_steps * self.dt:g}-s run"
-            )
-        return self.select(slice(start, None))
+        return self.select(slice(start_index(seconds, self.dt, self.num_steps), None))
 
     def select(self, index: slice) -> Trajectory:
         """Slice the time axis."""
@@ -193,19 +185,7 @@ class Trajectory:
             "clamped": self.clamped.numpy(),
             "header": np.array(header),
         }
-        if path.is_dir():
-            raise ValueError(f"{path}: is a directory; give a file name ending in .npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-        try:
-            os.fchmod(fd, 0o666 & ~_umask())  # an ordinary file's mode, not mkstemp's 0600
-            with os.fdopen(fd, "wb") as fh:
-                np.savez_compressed(fh, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return write_npz(path, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Trajectory:
@@ -380,10 +360,51 @@ def read_npz(path: Path, names: tuple[str, ...], *, what: str = "NPZ file") -> d
     return out
 
 
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+def write_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> Path:
+    """Write a compressed ``.npz`` of ``arrays`` atomically (no pickle); returns the path.
+
+    Goes through :func:`goalbayes._files.atomic_write_bytes` (a temporary file in the same
+    folder, then a rename; the permissions of an ordinary ``open()``).
+
+    Raises:
+        ValueError: if ``path`` is a directory.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: is a directory; give a file name ending in .npz")
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def start_index(seconds: float, dt: float, num_steps: int) -> int:
+    """Index of the first sample kept when the first ``seconds`` of a run are dropped.
+
+    Args:
+        seconds: Seconds to drop, finite and ``>= 0``.
+        dt: Sampling interval (s).
+        num_steps: Samples in the run.
+
+    Returns:
+        ``round(seconds / dt)``.
+
+    Raises:
+        ValueError: for a negative or non-finite ``seconds``, or one that drops every sample.
+    """
+    seconds = float(seconds)
+    if not math.isfinite(seconds) or seconds < 0:
+        raise ValueError(f"seconds must be finite and >= 0, got {seconds}")
+    start = int(round(seconds / dt))
+    if start >= num_steps:
+        raise ValueError(f"seconds={seconds} drops every sample of a {num_steps * dt:g}-s run")
+    return start
+
+
+def onsets(mask: torch.Tensor) -> torch.Tensor:
+    """``(*batch,)`` number of runs of True along the last (time) axis of ``mask``: the
+    samples that are True and not preceded by a True (collisions, contacts)."""
+    prev = torch.cat([torch.zeros_like(mask[..., :1]), mask[..., :-1]], dim=-1)
+    return (mask & ~prev).sum(-1)
 
 
 def _one_line(exc: BaseException) -> str:

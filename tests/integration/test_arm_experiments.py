@@ -1,0 +1,66 @@
+"""The arm experiments' smoke runs (arm_recognition, arm_completion): summary properties.
+
+Each smoke run is the default config's ``smoke()`` (demonstration seed 10000), computed once
+per session by the ``smoke_run`` fixture of tests/conftest.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from goalbayes.experiments import arm_completion, arm_recognition
+
+
+def test_recognition_smoke_summary(smoke_run):
+    run, summary = smoke_run("arm_recognition")
+    acc = summary["accuracy"]
+    assert set(acc) == set(arm_recognition.FEATURES)
+    for f, a in acc.items():
+        assert 0.0 <= a["mean"] <= 1.0, f
+    # Smoke (one replicate of 10 s, seed 10000): the goal-failed hand touches the wall in
+    # every reach, the goal-achieved one in none (measured 1.0 and 0.0).
+    assert summary["contact_reach_fraction"]["goal_failed"] >= 0.9
+    assert summary["contact_reach_fraction"]["goal_achieved"] <= 0.1
+    assert summary["best_apparent"] in arm_recognition.APPARENT
+    assert (run.path / "accuracy.csv").is_file()
+    assert any(run.path.glob("arm_recognition.*"))
+
+
+def test_completion_smoke_summary(smoke_run):
+    run, summary = smoke_run("arm_completion")
+    demos = summary["demonstrations"]
+    assert set(demos) == set(arm_completion.DEMONSTRATORS)
+    grid = summary["goals"]
+    for who in arm_completion.DEMONSTRATORS:
+        (d,) = demos[who]  # one demonstration seed in the smoke run
+        assert d["seed"] == 10000
+        assert len(d["posterior"]) == len(grid) == len(d["mimic_mean"])
+        assert math.isclose(sum(d["posterior"]), 1.0, rel_tol=1e-9)
+        assert 0.0 <= d["prob_infeasible"] <= 1.0
+    # The sign the smoke run shows (4 goals, 2 actions each, 10-s actions; measured
+    # t = +5.1 and -2.4): goals beyond the wall score higher for the goal-failed
+    # demonstration and lower for the goal-achieved one.
+    assert demos["goal_failed"][0]["mimic_sign"] == 1.0
+    assert demos["goal_achieved"][0]["mimic_sign"] == -1.0
+    assert demos["goal_failed"][0]["prob_infeasible"] >= 0.95
+    # MaxEnt IRL on the hand tiles: the target beyond the wall is an unreachable tile, whose
+    # reward stays at the prior's 0; every reward maximum is on the reachable side.
+    for who in arm_completion.DEMONSTRATORS:
+        irl = demos[who][0]["irl"]
+        assert irl["converged"] and irl["reward_at_goal_failed_target"] == 0.0
+        assert irl["argmax_reach_end_xy"][0] <= summary["wall_x"] + 0.0125 + 1e-9
+    assert (run.path / "completion.csv").is_file()
+    assert any(run.path.glob("arm_completion.*"))
+
+
+def test_configs_reject_bad_values():
+    from goalbayes.workflow import ConfigError
+
+    with pytest.raises(ConfigError, match="goal_failed"):
+        arm_recognition.Config(goal_failed=0.3)
+    with pytest.raises(ConfigError, match="goals"):
+        arm_completion.Config(goals=(0.42, 0.5, 5))
+    with pytest.raises(ConfigError, match="observe"):
+        arm_completion.Config(observe="elbow")
