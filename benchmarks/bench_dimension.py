@@ -26,13 +26,14 @@ import numpy as np
 
 from goalbayes.dimension import WeibullGammaMixture, knn_distances
 from goalbayes.features import delay_embed
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim import EnergyController, Pendulum, simulate
 
 THETA_MIN = math.pi / 8
 
 
 def demonstration(goal: float, seed: int, lags: int = 20) -> np.ndarray:
-    """``(4981, 40)`` delay embedding of one 60-s run with the first 10 s dropped."""
+    """``(5001 - lags, 2 lags)`` delay embedding of one 60-s run (numba backend, noise 1)
+    with the first 10 s dropped (``(4981, 40)`` at 20 lags)."""
     tr = simulate(
         Pendulum(theta_min=THETA_MIN, noise_std=1.0),
         EnergyController(goal),
@@ -40,6 +41,7 @@ def demonstration(goal: float, seed: int, lags: int = 20) -> np.ndarray:
         dt=0.01,
         num_trials=1,
         seed=seed,
+        backend="numba",
     ).drop(10.0)
     return delay_embed(tr.positions()[0].numpy(), lags)
 

@@ -70,7 +70,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_array, check_is_fitted
 
 from goalbayes._validation import check_int, check_real
-from goalbayes.dimension import WeibullGammaMixture
+from goalbayes.dimension import WeibullGammaMixture, as_points
 from goalbayes.features import (
     acceleration,
     delay_embed,
@@ -79,6 +79,7 @@ from goalbayes.features import (
     spectral_peaks,
     velocity,
 )
+from goalbayes.sim import wrap_angle
 
 __all__ = [
     "FEATURES",
@@ -109,26 +110,13 @@ FEATURES: tuple[str, ...] = (
 
 
 def _as_series(x: Any, name: str) -> np.ndarray:
-    if hasattr(x, "detach") and hasattr(x, "cpu"):  # torch tensor
-        x = x.detach().cpu().numpy()
-    try:
-        arr = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array") from exc
+    arr = as_points(x, name, min_ndim=1)
     if arr.ndim != 1:
         raise ValueError(f"{name} must be one series of shape (T,), got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf")
     return arr
 
 
 # =========================================================================== features
-def wrap_angle(theta: Any) -> np.ndarray:
-    """Angles wrapped to ``[-pi, pi)`` (0 at the top), same shape, float64."""
-    arr = np.asarray(theta, dtype=np.float64)
-    return np.remainder(arr + math.pi, 2.0 * math.pi) - math.pi
-
-
 def action_features(
     theta: Any,
     omega: Any,

@@ -195,7 +195,9 @@ def fit_map(
         lr: Learning rate (default 1.0 for L-BFGS, 0.02 for Adam).
         prior: See :func:`weibull_gamma_mixture`.
         dimension_bounds: See :func:`weibull_gamma_mixture`.
-        seed: Pyro seed (the fit is deterministic; this only pins global state).
+        seed: Kept for compatibility: the fit draws no random numbers (the assignments
+            are enumerated, the optimisers are deterministic), and no global seed or
+            parameter store is touched.
 
     Returns:
         ``weights``, ``dimensions``, ``shapes``, ``rates`` (numpy ``(M,)``, sorted by
@@ -205,56 +207,57 @@ def fit_map(
     """
     check_choice("optimizer", optimizer, ("lbfgs", "adam"))
     r = torch.as_tensor(np.asarray(distances, dtype=np.float64))
-    pyro.set_rng_seed(seed)
-    pyro.clear_param_store()
-    start = init if init is not None else default_init(r.numpy(), num_components)
-    start = {k: torch.as_tensor(v, dtype=torch.float64) for k, v in start.items()}
-    if prior == "flat":
-        for site, (lo, hi) in (("dimension", dimension_bounds), ("shape", SHAPE_BOUNDS)):
-            start[site] = start[site].clamp(lo * (1 + 1e-9), hi * (1 - 1e-9))
-    model = partial(
-        weibull_gamma_mixture,
-        num_components=num_components,
-        prior=prior,
-        dimension_bounds=dimension_bounds,
-    )
-    guide = AutoDelta(
-        poutine.block(model, hide=["assignment", "obs"]), init_loc_fn=init_to_value(values=start)
-    )
-    elbo = TraceEnum_ELBO(max_plate_nesting=1)
-    losses: list[float] = []
-    guide(r)  # create the parameters
-    params = [p.unconstrained() for p in pyro.get_param_store().values()]
-    if optimizer == "lbfgs":
-        opt = torch.optim.LBFGS(
-            params,
-            lr=1.0 if lr is None else lr,
-            max_iter=20,
-            history_size=20,
-            tolerance_grad=1e-10,
-            tolerance_change=1e-12,
-            line_search_fn="strong_wolfe",
+    # A private parameter store: the caller's global store is neither read nor cleared.
+    with pyro.get_param_store().scope():
+        start = init if init is not None else default_init(r.numpy(), num_components)
+        start = {k: torch.as_tensor(v, dtype=torch.float64) for k, v in start.items()}
+        if prior == "flat":
+            for site, (lo, hi) in (("dimension", dimension_bounds), ("shape", SHAPE_BOUNDS)):
+                start[site] = start[site].clamp(lo * (1 + 1e-9), hi * (1 - 1e-9))
+        model = partial(
+            weibull_gamma_mixture,
+            num_components=num_components,
+            prior=prior,
+            dimension_bounds=dimension_bounds,
         )
+        guide = AutoDelta(
+            poutine.block(model, hide=["assignment", "obs"]),
+            init_loc_fn=init_to_value(values=start),
+        )
+        elbo = TraceEnum_ELBO(max_plate_nesting=1)
+        losses: list[float] = []
+        guide(r)  # create the parameters
+        params = [p.unconstrained() for p in pyro.get_param_store().values()]
+        if optimizer == "lbfgs":
+            opt = torch.optim.LBFGS(
+                params,
+                lr=1.0 if lr is None else lr,
+                max_iter=20,
+                history_size=20,
+                tolerance_grad=1e-10,
+                tolerance_change=1e-12,
+                line_search_fn="strong_wolfe",
+            )
 
-        def closure() -> torch.Tensor:
-            opt.zero_grad()
-            loss = elbo.differentiable_loss(model, guide, r)
-            loss.backward()
-            return loss
+            def closure() -> torch.Tensor:
+                opt.zero_grad()
+                loss = elbo.differentiable_loss(model, guide, r)
+                loss.backward()
+                return loss
 
-        for _ in range(num_steps):
-            loss = float(opt.step(closure).detach())
-            if losses and abs(losses[-1] - loss) < 1e-8:
+            for _ in range(num_steps):
+                loss = float(opt.step(closure).detach())
+                if losses and abs(losses[-1] - loss) < 1e-8:
+                    losses.append(loss)
+                    break
                 losses.append(loss)
-                break
-            losses.append(loss)
-    else:
-        svi = SVI(model, guide, pyro.optim.Adam({"lr": 0.02 if lr is None else lr}), elbo)
-        for _ in range(num_steps):
-            losses.append(float(svi.step(r)))
-    final = float(elbo.loss(model, guide, r))
-    with torch.no_grad():
-        values = guide.median(r)
+        else:
+            svi = SVI(model, guide, pyro.optim.Adam({"lr": 0.02 if lr is None else lr}), elbo)
+            for _ in range(num_steps):
+                losses.append(float(svi.step(r)))
+        final = float(elbo.loss(model, guide, r))
+        with torch.no_grad():
+            values = guide.median(r)
     d = values["dimension"].numpy()
     order = np.argsort(d, kind="stable")
     return {

@@ -3,10 +3,11 @@
 A scikit-learn density estimator over K-NN distance vectors: the neighbours of each point
 are searched (:mod:`goalbayes.dimension.neighbors`), their distances normalised (below),
 and a mixture of Weibull-gamma laws (:mod:`goalbayes.dimension.distribution`) fitted by EM
-(:mod:`goalbayes.dimension.em`) for every M in ``1..max_components``; M is chosen by AIC
-with ``4 M - 1`` free parameters. Components are sorted by ``d`` (label order is the
-dimension order). A point's *symbol* is ``argmax_m P_m(x)`` and its *pointwise dimension*
-``sum_m P_m(x) d_m`` (paper 4.2, eq. 4.1).
+(:mod:`goalbayes.dimension.em`) for every M in ``1..max_components``; M is chosen by an
+information criterion (AIC by default, ``4 M - 1`` free parameters; BIC and an effective
+sample size for time series in :mod:`goalbayes.dimension.selection`). Components are
+sorted by ``d`` (label order is the dimension order). A point's *symbol* is
+``argmax_m P_m(x)`` and its *pointwise dimension* ``sum_m P_m(x) d_m`` (paper 4.2, eq. 4.1).
 
 Scale and reference-size convention
 -----------------------------------
@@ -79,9 +80,16 @@ from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import Interval, InvalidParameterError, StrOptions
 from sklearn.utils.validation import check_array, check_is_fitted, validate_data
 
-from goalbayes.dimension.distribution import component_log_pdf, sufficient_statistics
+from goalbayes._validation import check_int
+from goalbayes.dimension.distribution import (
+    check_distances,
+    component_log_pdf,
+    sufficient_statistics,
+)
 from goalbayes.dimension.em import MixtureFit, fit_weibull_gamma_mixture
 from goalbayes.dimension.neighbors import knn_distances
+from goalbayes.dimension.resources import FIT_LIMITS, check_fit_resources
+from goalbayes.dimension.selection import CRITERIA, autocorrelation_time, select_fit
 
 __all__ = ["WeibullGammaMixture", "reference_scale"]
 
@@ -117,11 +125,31 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
     the gamma shape (a component is then just a bump in the distribution of ``log r_1``
     of width ~1/d): use K >= 5 (the paper's setting is 10).
 
+    Traps for scikit-learn users (model selection, cross-validation):
+
+    * With ``reference=None`` and ``default_reference="self"`` (the default, the paper's
+      completion semantics) ``predict``, ``score_samples`` and ``score`` search each
+      row's neighbours *within the X passed*: a row's result depends on the rest of the
+      batch, and a held-out fold scored this way is scored against itself, not against
+      the training data (``cross_val_score`` then measures how well the fold describes
+      itself). Pass ``reference=X_train``, or set ``default_reference="fit"``, which
+      keeps the fitted points as ``reference_`` and scores every other X against them
+      (subset-invariant; scikit-learn's ``check_methods_subset_invariance`` passes).
+    * ``score`` is a log-density of the K-vector of scaled distances, so values for
+      different ``n_neighbors`` live on different sample spaces (``R^K``) and are not
+      comparable: it grows with K (each extra distance adds a density term), and a
+      ``GridSearchCV`` over ``n_neighbors`` picks the largest K offered. Choose K by
+      the task's own score (recognition accuracy, completion t) on held-out seeds
+      (``notes/dimension_report.md``), and compare ``score`` only at equal K.
+    * Rows are taken as a time series by ``theiler`` and ``autocorrelation_time="auto"``:
+      shuffling the rows (``KFold(shuffle=True)``) changes both.
+
     Args:
         n_neighbors: K, the number of neighbour distances per point.
-        n_components: ``"aic"`` (choose M in ``1..max_components`` by AIC) or an int M.
-        max_components: Largest M tried with ``"aic"``.
-        n_init: Quantile / k-means++ starts per M (module docstring, "Starts").
+        n_components: A selection rule for M in ``1..max_components``, ``"aic"``
+            (default) or ``"bic"`` (:mod:`goalbayes.dimension.selection`), or an int M.
+        max_components: Largest M tried by a selection rule.
+        n_init: Quantile / k-means++ starts per M (:mod:`goalbayes.dimension.em`).
         max_iter: EM steps of the selected start.
         tol: Convergence threshold on the change of the mean per-point log-likelihood.
         theiler: Theiler window (self-reference only): neighbours with ``|i - j| <= w``
@@ -133,6 +161,15 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         distance_floor: Floor of the scaled distances.
         dimension_bounds: ``(d_min, d_max)`` for every component.
         random_state: Seed for the k-means++ restarts.
+        autocorrelation_time: ``tau`` of the selection rule's effective sample size
+            ``N / tau``: ``None`` (default: every point independent, the plain
+            criterion), ``"auto"`` (estimated from the rows in time order), or a number
+            ``>= 1`` (samples).
+        default_reference: The neighbour reference of the methods when they get
+            ``reference=None``: ``"self"`` (default: within the X passed) or ``"fit"``
+            (the fitted points, kept as ``reference_``, as an explicit reference set: the
+            fitted points themselves then skip their own copy at distance 0 under
+            ``duplicates="exclude"``).
 
     Attributes:
         dimensions_: ``(M,)`` component dimensions, ascending (symbol m has ``d_m``).
@@ -141,7 +178,11 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         rates_: ``(M,)`` gamma rates ``b``, for distances in units of ``scale_`` and a
             reference set of ``n_reference_`` points.
         n_components_: M of the selected model (after pruning).
-        aic_: ``(len(n_components_tried_),)`` AIC of each M tried.
+        aic_, bic_: ``(len(n_components_tried_),)`` plain AIC and BIC of each M tried.
+        criterion_: ``(len(n_components_tried_),)`` the selection rule's values (with the
+            effective sample size); equal to ``aic_`` by default.
+        autocorrelation_time_: ``tau`` used (1.0 with ``autocorrelation_time=None``).
+        n_effective_: ``N / tau``.
         n_components_tried_: ``(T,)`` the M tried (requested; a fit may prune below).
         converged_, n_iter_: Of the selected model's best run.
         lower_bound_: Mean per-point log-likelihood of the selected model.
@@ -149,13 +190,18 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
             of the selected model (non-decreasing, except at a pruning).
         scale_: Length unit of the fit reference set (1.0 when ``scale=None``).
         n_reference_: Effective size of the fit reference set (``N - 1 - 2 theiler``).
+        reference_: ``(N, D)`` the fitted points (``default_reference="fit"`` only).
         n_features_in_: D.
         fits_: The :class:`MixtureFit` of every M tried.
+
+    Raises (``fit``): ValueError before any allocation when the estimated memory or time
+    exceeds :data:`FIT_LIMITS` (the message says what would fit); a sweep expected to take
+    longer than ``FIT_LIMITS["progress_seconds"]`` shows a progress bar on a terminal.
     """
 
     _parameter_constraints: dict = {
         "n_neighbors": [Interval(Integral, 1, None, closed="left")],
-        "n_components": [Interval(Integral, 1, None, closed="left"), StrOptions({"aic"})],
+        "n_components": [Interval(Integral, 1, None, closed="left"), StrOptions(set(CRITERIA))],
         "max_components": [Interval(Integral, 1, None, closed="left")],
         "n_init": [Interval(Integral, 1, None, closed="left")],
         "max_iter": [Interval(Integral, 1, None, closed="left")],
@@ -166,6 +212,12 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         "distance_floor": [Interval(Real, 0, 1, closed="neither")],
         "dimension_bounds": [tuple, list],
         "random_state": ["random_state"],
+        "autocorrelation_time": [
+            None,
+            StrOptions({"auto"}),
+            Interval(Real, 1, None, closed="left"),
+        ],
+        "default_reference": [StrOptions({"self", "fit"})],
     }
 
     def __init__(
@@ -182,6 +234,8 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         distance_floor: float = 1e-8,
         dimension_bounds: tuple[float, float] = (0.01, 100.0),
         random_state: int | np.random.RandomState | None = None,
+        autocorrelation_time: str | float | None = None,
+        default_reference: str = "self",
     ) -> None:
         self.n_neighbors = n_neighbors
         self.n_components = n_components
@@ -195,6 +249,8 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         self.distance_floor = distance_floor
         self.dimension_bounds = dimension_bounds
         self.random_state = random_state
+        self.autocorrelation_time = autocorrelation_time
+        self.default_reference = default_reference
 
     # ------------------------------------------------------------------ helpers
     def _check_params(self) -> None:
@@ -251,6 +307,27 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         np.maximum(dist, float(self.distance_floor), out=dist)
         return dist, n_ref
 
+    def _check_resources(self, X: np.ndarray, tried: list[int]) -> float:
+        """Estimated seconds of the fit; ValueError before allocating if it cannot fit."""
+        return check_fit_resources(
+            n_points=X.shape[0],
+            n_features=X.shape[1],
+            n_neighbors=int(self.n_neighbors),
+            theiler=int(self.theiler),
+            components=tried,
+            n_init=int(self.n_init),
+            max_iter=int(self.max_iter),
+        )
+
+    @staticmethod
+    def _progress(tried: list[int], seconds: float):
+        """``tried`` itself, or a progress bar over it for a sweep expected to be long."""
+        if len(tried) < 2 or seconds < FIT_LIMITS["progress_seconds"]:
+            return tried
+        from tqdm.auto import tqdm
+
+        return tqdm(tried, desc="mixture components", unit="M", disable=None, leave=False)
+
     def neighbor_distances(self, X: Any, reference: Any = None) -> tuple[np.ndarray, int]:
         """The scaled, floored K-NN distances the likelihood sees.
 
@@ -280,14 +357,19 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
 
     def _validated(self, X: Any, reference: Any) -> tuple[np.ndarray, np.ndarray | None]:
         check_is_fitted(self)
-        self_ref = reference is None or reference is X
+        fitted_reference = reference is None and self.default_reference == "fit"
+        if fitted_reference:
+            reference = self.reference_
+        self_ref = reference is None or (reference is X and not fitted_reference)
         X = validate_data(self, X, reset=False, dtype=np.float64)
         ref = None if self_ref else self._check_reference(X, reference, self.n_features_in_)
         return X, ref
 
     def _weighted_log_prob(self, X: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
         """``(N, M)`` ``log pi_m + log p(r(x) | component m)`` with the rate adjusted."""
-        dist, n_ref = self._distances(X, reference)
+        return self._log_prob_of_distances(*self._distances(X, reference))
+
+    def _log_prob_of_distances(self, dist: np.ndarray, n_ref: int) -> np.ndarray:
         sum_log_r, log_r_max = sufficient_statistics(dist)
         theta = np.log(np.stack([self.dimensions_, self.shapes_, self.rates_], axis=1))
         theta[:, 2] += math.log(self.n_reference_ / n_ref)  # b' = b N / N'
@@ -296,6 +378,34 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         if not np.isfinite(out).all():
             raise FloatingPointError("non-finite log-probabilities; this is a bug, please report")
         return out
+
+    def log_prob_from_distances(self, distances: Any, n_reference: int) -> np.ndarray:
+        """``(N, M)`` ``log pi_m + log p(r | m)`` of precomputed K-NN distances.
+
+        For scoring one point set under several fitted mixtures with the same neighbour
+        settings (``n_neighbors``, ``theiler``, ``scale``, ``duplicates``,
+        ``distance_floor``): search the neighbours once with :meth:`neighbor_distances`
+        and pass its output here; bit-identical to the methods that take ``X``.
+
+        Args:
+            distances: ``(N, K)`` scaled, floored distances from :meth:`neighbor_distances`.
+            n_reference: The effective reference size it returned.
+
+        Returns:
+            ``(N, M)`` float64.
+        """
+        check_is_fitted(self)
+        dist = check_distances(distances)
+        if dist.shape[1] != int(self.n_neighbors):
+            raise ValueError(
+                f"distances have {dist.shape[1]} neighbours per row, the mixture "
+                f"n_neighbors={self.n_neighbors}"
+            )
+        return self._log_prob_of_distances(dist, check_int("n_reference", n_reference, min=1))
+
+    def predict_from_distances(self, distances: Any, n_reference: int) -> np.ndarray:
+        """Symbols ``(N,)`` of precomputed distances (see :meth:`log_prob_from_distances`)."""
+        return self.log_prob_from_distances(distances, n_reference).argmax(axis=1)
 
     # ------------------------------------------------------------------ API
     def fit(self, X: Any, y: Any = None) -> WeibullGammaMixture:
@@ -310,16 +420,23 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         """
         self._check_params()
         X = validate_data(self, X, dtype=np.float64, ensure_min_samples=2)
-        self.scale_ = self._scale_of(X)
-        dist, self.n_reference_ = self._distances(X, None)
         n = X.shape[0]
-        if self.n_components == "aic":
+        if isinstance(self.n_components, str):
             tried = list(range(1, min(int(self.max_components), n) + 1))
         else:
             tried = [int(self.n_components)]
+        seconds = self._check_resources(X, tried)
+        self.scale_ = self._scale_of(X)
+        dist, self.n_reference_ = self._distances(X, None)
+        if self.autocorrelation_time is None:
+            tau = 1.0
+        elif self.autocorrelation_time == "auto":
+            tau = autocorrelation_time(dist)
+        else:
+            tau = float(self.autocorrelation_time)
         rng = check_random_state(self.random_state)
         fits: list[MixtureFit] = []
-        for m in tried:
+        for m in self._progress(tried, seconds):
             prev = fits[-1] if fits and fits[-1].n_components == m - 1 else None
             fits.append(
                 fit_weibull_gamma_mixture(
@@ -333,12 +450,16 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
                     previous=prev,
                 )
             )
-        aic = np.array([f.aic for f in fits])
-        # Smallest AIC; among equal AICs (pruned duplicates), the fewest components.
-        best = min(range(len(fits)), key=lambda i: (aic[i], fits[i].n_components))
+        criterion = self.n_components if isinstance(self.n_components, str) else "aic"
+        # Smallest criterion; among equal values (pruned duplicates), the fewest components.
+        best, values = select_fit(fits, n, criterion, tau)
         fit = fits[best]
         self.fits_ = fits
-        self.aic_ = aic
+        self.aic_ = np.array([f.aic for f in fits])
+        self.bic_ = select_fit(fits, n, "bic")[1]
+        self.criterion_ = values
+        self.autocorrelation_time_ = tau
+        self.n_effective_ = n / tau
         self.n_components_tried_ = np.array(tried)
         self.n_components_ = fit.n_components
         self.dimensions_ = fit.dimensions
@@ -349,6 +470,8 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         self.n_iter_ = fit.n_iter
         self.lower_bound_ = fit.log_likelihood / n
         self.log_likelihood_history_ = np.array(fit.history)
+        if self.default_reference == "fit":
+            self.reference_ = X
         return self
 
     def predict_proba(self, X: Any, reference: Any = None) -> np.ndarray:

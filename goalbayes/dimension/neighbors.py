@@ -53,7 +53,7 @@ def as_points(x: Any, name: str = "points", *, min_ndim: int = 2) -> np.ndarray:
     Args:
         x: Array-like (numpy, torch, nested lists) of shape ``(..., N, D)``.
         name: Name used in error messages.
-        min_ndim: Minimal rank (2: one set of N points in D dimensions).
+        min_ndim: Minimal rank (2: one set of N points in D dimensions; 1: a series).
 
     Returns:
         ``(..., N, D)`` float64 numpy array (a view when no conversion is needed).
@@ -72,7 +72,7 @@ def as_points(x: Any, name: str = "points", *, min_ndim: int = 2) -> np.ndarray:
         raise ValueError(
             f"{name} must have shape (..., N, D) with rank >= {min_ndim}, got shape {arr.shape}"
         )
-    if arr.shape[-1] == 0 or arr.shape[-2] == 0:
+    if arr.shape[-1] == 0 or (arr.ndim >= 2 and arr.shape[-2] == 0):
         raise ValueError(f"{name} has no points or no coordinates: shape {arr.shape}")
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} contains NaN or inf")

@@ -4,6 +4,9 @@ docs/science.md §4.2-4.3. Layout:
 
 * :mod:`~goalbayes.symbols.transitions`: transition counts ``H``, smoothed joint ``Q`` and
   conditional ``P`` probabilities, the multinomial (mimic) and Markov (model) likelihoods;
+* :mod:`~goalbayes.symbols.method`: :class:`MethodConfig`, the one frozen configuration
+  of the method (embedding, mixture, selection, smoothing, candidates) and its
+  :data:`DEFAULT`;
 * :mod:`~goalbayes.symbols.likelihood`: :class:`DoFLikelihood`, fitted once on the
   demonstration (delay embedding -> Weibull-gamma mixture -> symbols -> ``Q``), and the
   imitator's candidate movements (:func:`simulate_candidates`, :func:`single_swings`).
@@ -16,6 +19,7 @@ from goalbayes.symbols.likelihood import (
     simulate_candidates,
     single_swings,
 )
+from goalbayes.symbols.method import DEFAULT, TASK_SETTINGS, MethodConfig
 from goalbayes.symbols.transitions import (
     DEFAULT_PSEUDOCOUNT,
     conditional_probabilities,
@@ -26,9 +30,12 @@ from goalbayes.symbols.transitions import (
 )
 
 __all__ = [
+    "DEFAULT",
     "DEFAULT_PSEUDOCOUNT",
     "DoFLikelihood",
+    "MethodConfig",
     "Movements",
+    "TASK_SETTINGS",
     "as_movements",
     "conditional_probabilities",
     "joint_probabilities",

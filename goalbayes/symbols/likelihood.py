@@ -22,9 +22,9 @@ Two directions (docs/science.md §4.3):
   H_obs[i, j] log P'[i, j]`` -> :meth:`DoFLikelihood.observation_log_likelihood`. This is a
   likelihood of the observed data, which Bayesian model comparison needs.
 
-Inputs: a :class:`~goalbayes.sim.pendulum.Trajectory` (every trial of any batch is one
-movement), an array of positions ``(..., T, 2)``, or a list of ``(T_i, 2)`` arrays of
-different lengths (e.g. one-swing movements).
+Inputs: a :class:`~goalbayes.sim.Trajectory` (every trial of any batch is one movement;
+its positions ``(T, 2)``), an array of observed series ``(..., T, D)``, or a list of
+``(T_i, D)`` arrays of different lengths (e.g. one-swing movements).
 """
 
 from __future__ import annotations
@@ -37,7 +37,8 @@ import torch
 
 from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.features import delay_embed, one_swing
-from goalbayes.sim.pendulum import EnergyController, Pendulum, Trajectory, simulate
+from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
+from goalbayes.symbols.method import MethodConfig
 from goalbayes.symbols.transitions import (
     DEFAULT_PSEUDOCOUNT,
     conditional_probabilities,
@@ -52,7 +53,8 @@ __all__ = ["DoFLikelihood", "Movements", "as_movements", "simulate_candidates", 
 
 @dataclass(frozen=True)
 class Movements:
-    """A batch of position series: ``series[i]`` is ``(T_i, 2)``; ``batch_shape`` arranges them."""
+    """A batch of observed series: ``series[i]`` is ``(T_i, D)`` (one D for all; D = 2 for
+    the pendulum's positions); ``batch_shape`` arranges them."""
 
     series: tuple[np.ndarray, ...]
     batch_shape: tuple[int, ...]
@@ -64,8 +66,12 @@ class Movements:
 def as_movements(obj: Any) -> Movements:
     """Normalise the accepted movement formats (see the module docstring).
 
+    Arrays are ``(..., T, D)`` with any ``D >= 1`` observed coordinates per sample (the
+    pendulum's positions have D = 2, a two-link arm's hand and elbow D = 4); every movement
+    of one call must have the same D.
+
     Raises:
-        ValueError: for NaN/inf, a wrong rank or a last axis other than 2.
+        ValueError: for NaN/inf, a rank below 2, an empty last axis, or mixed D.
     """
     if isinstance(obj, Movements):
         return obj
@@ -78,12 +84,15 @@ def as_movements(obj: Any) -> Movements:
             _check_series(np.asarray(s, dtype=np.float64), f"movement {i}")
             for i, s in enumerate(obj)
         )
+        dims = sorted({s.shape[1] for s in series})
+        if len(dims) > 1:
+            raise ValueError(f"movements must share one number of coordinates D, got {dims}")
         return Movements(series, (len(series),))
     else:
         pos = obj.detach().cpu().numpy() if isinstance(obj, torch.Tensor) else np.asarray(obj)
     pos = np.asarray(pos, dtype=np.float64)
-    if pos.ndim < 2 or pos.shape[-1] != 2:
-        raise ValueError(f"positions must have shape (..., T, 2), got {pos.shape}")
+    if pos.ndim < 2 or pos.shape[-1] < 1:
+        raise ValueError(f"positions must have shape (..., T, D), got {pos.shape}")
     lead = pos.shape[:-2]
     flat = pos.reshape(-1, *pos.shape[-2:])
     series = tuple(_check_series(s, f"movement {i}") for i, s in enumerate(flat))
@@ -91,8 +100,8 @@ def as_movements(obj: Any) -> Movements:
 
 
 def _check_series(s: np.ndarray, name: str) -> np.ndarray:
-    if s.ndim != 2 or s.shape[1] != 2:
-        raise ValueError(f"{name} must have shape (T, 2), got {s.shape}")
+    if s.ndim != 2 or s.shape[1] < 1:
+        raise ValueError(f"{name} must have shape (T, D), got {s.shape}")
     if not np.isfinite(s).all():
         raise ValueError(f"{name} contains NaN or inf")
     return s
@@ -135,6 +144,7 @@ class DoFLikelihood:
         pseudocount: float = DEFAULT_PSEUDOCOUNT,
         random_state: int = 0,
         mixture: WeibullGammaMixture | None = None,
+        method: MethodConfig | None = None,
         **mixture_kwargs: Any,
     ) -> DoFLikelihood:
         """Fit the demonstration's mixture, symbols and transition probabilities.
@@ -150,12 +160,20 @@ class DoFLikelihood:
             random_state: Seed of the mixture's restarts.
             mixture: An unfitted mixture to use instead of the one built from the
                 arguments above (its own settings then apply).
+            method: A :class:`~goalbayes.symbols.method.MethodConfig` whose settings
+                replace ``embedding_lags``, ``n_neighbors``, ``n_components``,
+                ``max_components`` and ``pseudocount`` (and the mixture's restarts,
+                Theiler window, scale and selection correction); recorded in ``info``.
             **mixture_kwargs: Further :class:`WeibullGammaMixture` arguments.
 
         Returns:
             The fitted likelihood.
         """
         movements = as_movements(demonstration)
+        if method is not None:
+            embedding_lags, pseudocount = method.embedding_lags, method.pseudocount
+            if mixture is None:
+                mixture = method.mixture(random_state).set_params(**mixture_kwargs)
         if mixture is None:
             mixture = WeibullGammaMixture(
                 n_neighbors=n_neighbors,
@@ -177,7 +195,11 @@ class DoFLikelihood:
             demo_symbols=symbols,
             demo_counts=counts,
             joint=joint_probabilities(counts.sum(0), pseudocount),
-            info={"n_points": int(pooled.shape[0]), "n_movements": len(movements)},
+            info={
+                "n_points": int(pooled.shape[0]),
+                "n_movements": len(movements),
+                **({"method": method.to_dict()} if method is not None else {}),
+            },
         )
 
     # ---------------------------------------------------------------- symbols

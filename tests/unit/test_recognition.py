@@ -32,7 +32,7 @@ from goalbayes.recognition import (
     window_log_densities,
     wrap_angle,
 )
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim import EnergyController, Pendulum, simulate
 
 
 def binomial_tol(n: int, p: float = 0.5, k: float = 4.0) -> float:

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.special import logsumexp
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
@@ -25,6 +26,7 @@ from goalbayes.dimension import (
     WeibullGammaMixture,
     fit_weibull_gamma_mixture,
 )
+from goalbayes.dimension.selection import select_fit
 
 
 # =========================================================================== data sets
@@ -303,7 +305,7 @@ def test_predict_with_reference_is_subset_invariant():
 def pendulum():
     """Goal-failed demonstrations (noise 1, 20 lags): A, B (60 s runs) and a 110-s run."""
     from goalbayes.features import delay_embed
-    from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+    from goalbayes.sim import EnergyController, Pendulum, simulate
 
     def run(seed, duration):
         tr = simulate(
@@ -313,6 +315,7 @@ def pendulum():
             dt=0.01,
             num_trials=1,
             seed=seed,
+            backend="eager",  # the reference backend these tolerances were measured on
         ).drop(10)
         return delay_embed(tr.positions()[0].numpy(), 20), tr
 
@@ -385,8 +388,14 @@ _EXPECTED_FAILURES = {
 
 # n_neighbors=3: several checks fit on 10-20 samples, and K + 1 points are needed.
 @parametrize_with_checks(
-    [WeibullGammaMixture(n_neighbors=3, max_components=2, random_state=0)],
-    expected_failed_checks=lambda est: _EXPECTED_FAILURES,
+    [
+        WeibullGammaMixture(n_neighbors=3, max_components=2, random_state=0),
+        # Scored against the fitted points: every check passes, subset invariance included.
+        WeibullGammaMixture(
+            n_neighbors=3, max_components=2, random_state=0, default_reference="fit"
+        ),
+    ],
+    expected_failed_checks=lambda est: {} if est.default_reference == "fit" else _EXPECTED_FAILURES,
 )
 def test_sklearn_conformance(estimator, check):
     check(estimator)
@@ -434,7 +443,11 @@ def test_methods_reject_bad_input():
     [
         {"n_neighbors": 0},
         {"n_components": 0},
-        {"n_components": "bic"},
+        {"n_components": "hqc"},
+        {"n_components": True},
+        {"autocorrelation_time": 0.5},
+        {"autocorrelation_time": "guess"},
+        {"default_reference": "train"},
         {"max_components": 0},
         {"n_init": 0},
         {"tol": -1.0},
@@ -465,6 +478,104 @@ def test_no_nan_on_degenerate_data():
         est = fit(X, n_neighbors=5, **kw)
         for out in (est.predict_proba(X), est.pointwise_dimension(X), est.score_samples(X)):
             assert np.isfinite(out).all()
+
+
+# =========================================================================== model selection
+def test_default_rule_is_plain_aic():
+    # Seed 41: the default selection is AIC of every point (tau = 1), as before.
+    X, _ = circle_and_torus(400, np.random.default_rng(41))
+    est = fit(X)
+    assert est.autocorrelation_time_ == 1.0 and est.n_effective_ == len(X)
+    np.testing.assert_array_equal(est.criterion_, est.aic_)
+    assert est.n_components_ == est.fits_[int(np.argmin(est.aic_))].n_components
+    bic = fit(X, n_components="bic")
+    assert bic.n_components_ <= est.n_components_
+    np.testing.assert_array_equal(bic.criterion_, bic.bic_)
+
+
+def test_effective_sample_size_on_a_trajectory(pendulum, pendulum_fit):
+    # Demonstration A (seed 1, 20 lags, points in time order): the rows are strongly
+    # autocorrelated (tau > 10 samples); the corrected rule selects no more components
+    # than plain AIC, from the same sweep (same fits, bit for bit).
+    A = pendulum["A"]
+    auto = fit(A, max_components=6, autocorrelation_time="auto")
+    assert auto.autocorrelation_time_ > 10
+    assert auto.n_effective_ == pytest.approx(len(A) / auto.autocorrelation_time_)
+    np.testing.assert_array_equal(auto.aic_, pendulum_fit.aic_)
+    assert auto.n_components_ <= pendulum_fit.n_components_
+    tau = auto.autocorrelation_time_
+    np.testing.assert_array_equal(auto.criterion_, select_fit(auto.fits_, len(A), "aic", tau)[1])
+
+
+def test_scoring_precomputed_distances_is_bit_identical():
+    # Seed 47: one neighbour search serves two mixtures with the same neighbour settings
+    # (self-reference and an explicit reference); wrong K is refused.
+    X, _ = circle_and_torus(300, np.random.default_rng(47))
+    Y, _ = circle_and_torus(80, np.random.default_rng(48))
+    a, b = fit(X, n_components=2), fit(2.0 * X[::-1], n_components=3)
+    for ref in (None, X):
+        dist, n_ref = a.neighbor_distances(Y, reference=ref)
+        for est in (a, b):
+            np.testing.assert_array_equal(
+                est.predict_from_distances(dist, n_ref), est.predict(Y, reference=ref)
+            )
+            lp = est.log_prob_from_distances(dist, n_ref)
+            np.testing.assert_array_equal(
+                logsumexp(lp, axis=1), est.score_samples(Y, reference=ref)
+            )
+    with pytest.raises(ValueError, match="n_neighbors"):
+        a.predict_from_distances(dist[:, :5], n_ref)
+
+
+# =========================================================================== size limits
+def test_huge_sweeps_are_refused_before_allocating():
+    # 1000 components on 5000 points: ~220 GB and hundreds of hours by the estimate;
+    # refused at once with what would fit (issue 15).
+    X = np.random.default_rng(42).normal(size=(5000, 3))
+    with pytest.raises(ValueError, match=r"max_components=\d+ fits.*at most \d+ points"):
+        WeibullGammaMixture(max_components=1000).fit(X)
+
+
+def test_limits_and_progress(monkeypatch):
+    from goalbayes.dimension import resources
+
+    X = np.random.default_rng(43).normal(size=(300, 2))
+    ref = fit(X, n_neighbors=5, max_components=3, random_state=0)
+    monkeypatch.setitem(resources.FIT_LIMITS, "max_seconds", 1e-3)
+    with pytest.raises(ValueError, match="max_components|n_components"):
+        fit(X, n_neighbors=5, max_components=3)
+    monkeypatch.setitem(resources.FIT_LIMITS, "max_seconds", 3600.0)
+    monkeypatch.setitem(resources.FIT_LIMITS, "progress_seconds", 0.0)
+    bar = WeibullGammaMixture._progress([1, 2, 3], 1.0)
+    assert list(bar) == [1, 2, 3] and hasattr(bar, "close")
+    same = fit(X, n_neighbors=5, max_components=3, random_state=0)  # through the bar
+    np.testing.assert_array_equal(same.dimensions_, ref.dimensions_)
+
+
+# =========================================================================== sklearn traps
+def test_default_reference_fit_scores_against_the_training_set():
+    # Seed 44 (issue 16): with default_reference="fit" a held-out row is scored against
+    # the fitted points, whatever else is in the batch; the default ("self") scores a
+    # batch against itself, so one row's score changes with its companions.
+    X, _ = circle_and_torus(300, np.random.default_rng(44))
+    Y, _ = circle_and_torus(60, np.random.default_rng(45))
+    own = fit(X, n_components=2, random_state=0)
+    kept = fit(X, n_components=2, random_state=0, default_reference="fit")
+    np.testing.assert_array_equal(kept.dimensions_, own.dimensions_)
+    np.testing.assert_allclose(kept.score_samples(Y), own.score_samples(Y, reference=X))
+    np.testing.assert_allclose(kept.score_samples(Y[:20]), kept.score_samples(Y)[:20])
+    assert not np.allclose(own.score_samples(Y[:20]), own.score_samples(Y)[:20])
+    # the fitted points themselves are scored as against an explicit copy of them
+    np.testing.assert_array_equal(kept.predict(X), own.predict(X, reference=X.copy()))
+    assert kept.score(Y) == pytest.approx(float(own.score_samples(Y, reference=X).mean()))
+
+
+def test_score_grows_with_the_number_of_neighbours():
+    # The documented trap (seed 46): score is a density on R^K, so it rises with K and a
+    # grid search over n_neighbors would always pick the largest K.
+    X, _ = circle_and_torus(400, np.random.default_rng(46))
+    scores = [fit(X, n_neighbors=k, max_components=2).score(X) for k in (3, 10, 30)]
+    assert scores == sorted(scores), scores
 
 
 # =========================================================================== cross-check

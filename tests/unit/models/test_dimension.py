@@ -171,3 +171,13 @@ def test_map_with_adam_svi_agrees_with_em():
     mp = fit_map(r, 2, optimizer="adam", num_steps=3000)
     np.testing.assert_allclose(mp["dimensions"], em.dimensions, atol=0.02)
     np.testing.assert_allclose(mp["weights"], em.weights, atol=0.02)
+
+
+def test_fit_map_leaves_the_global_param_store_alone():
+    # A user's parameter survives a MAP fit, and no fit parameter leaks into the store.
+    pyro.clear_param_store()
+    pyro.param("user_weight", torch.tensor(3.0))
+    fit_map(_sampled_mixture(1), 1, num_steps=5)
+    assert set(pyro.get_param_store().keys()) == {"user_weight"}
+    assert float(pyro.param("user_weight").detach()) == 3.0
+    pyro.clear_param_store()

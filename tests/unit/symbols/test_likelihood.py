@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from goalbayes.features import bottom_passages, one_swing
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
+from goalbayes.sim import EnergyController, Pendulum, simulate
 from goalbayes.symbols.likelihood import (
     DoFLikelihood,
     as_movements,
@@ -91,8 +91,11 @@ def test_robustness(fitted):
     bad[10, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         fitted.log_likelihood(bad)
-    with pytest.raises(ValueError, match=r"\(\.\.\., T, 2\)"):
-        as_movements(np.zeros((100, 3)))
+    with pytest.raises(ValueError, match=r"\(\.\.\., T, D\)"):
+        as_movements(np.zeros(100))
+    with pytest.raises(ValueError, match="one number of coordinates"):
+        as_movements([np.zeros((100, 2)), np.zeros((100, 4))])
+    assert as_movements(np.zeros((3, 100, 4))).series[0].shape == (100, 4)  # e.g. an arm
     with pytest.raises(ValueError, match="identical"):
         fitted.log_likelihood(np.ones((300, 2)))
 
