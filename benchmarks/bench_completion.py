@@ -1,7 +1,8 @@
 """Fig. 10 end to end: 3 conditions x 19 goals x 20 actions = 1140 symbolised candidates.
 
-Reports the wall time of the whole experiment (target: at most 120 s on the 2-core
-machine) and where it goes (simulation, mixture fit, symbolisation and scoring).
+Reports the wall time of the whole experiment, cold (no cache; target of issue 14: at most
+30 s on the 2-core machine) and where it goes (simulation, mixture fit, symbolisation and
+scoring; the K-NN search inside symbolisation dominates).
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ def main(argv: list[str] | None = None) -> dict:
     result = {
         "num_candidates": summary["num_candidates"],
         "wall_s": wall,
-        "target_s": 120.0,
-        "wall_over_target": wall / 120.0,
+        "target_s": 30.0,
+        "wall_over_target": wall / 30.0,
         "stages_s": summary["timing_s"],
         "t": {k: v["t"] for k, v in summary["conditions"].items()},
     }

@@ -18,8 +18,7 @@ from typing import Any
 import numpy as np
 
 from goalbayes.sim import degree_of_optimality
-from goalbayes.symbols.completion import DemonstrationConfig
-from goalbayes.workflow import ConfigError, RunDir, report, script_main
+from goalbayes.workflow import ConfigError, DemonstrationConfig, RunDir, report, script_main
 
 NAME = "fig04_demonstrations"
 DESCRIPTION = "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"

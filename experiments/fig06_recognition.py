@@ -125,45 +125,71 @@ def _pm(mean: float, sd: float) -> str:
     return f"{100 * mean:.1f} ± {100 * sd:.1f}"
 
 
-def run_replicates(config: Config) -> dict[str, Any]:
-    """The main study: every feature, every replicate, point and window accuracies."""
-    trajs = simulate_actions(config, config.noise_std, config.replicates)
-    per_class = {f: [] for f in FEATURES}  # f -> list of (2,)
-    windows = {f: [] for f in FEATURES}  # f -> list of (n_windows,) balanced
-    window_points = {}
-    dim_models = {c: {"n_components": [], "mean_dimension": []} for c in CLASSES}
-    fig_data: dict[str, Any] = {}
-    for r in range(config.replicates):
-        feats = replicate_features(config, trajs, r, lags=config.lags)
-        for f in FEATURES:
-            clf = make_classifier(config, f, r)
-            lds = classify(clf, feats, f)
-            per_class[f].append(per_class_accuracy(lds))
-            n_min = min(ld.shape[0] for ld in lds)
-            wins = window_samples(config, n_min)
-            window_points[f] = wins
-            windows[f].append([float(window_accuracy(lds, w).mean()) for w in wins])
-            if f == "pointwise_dimension":
-                for c, est in zip(CLASSES, clf.estimators_, strict=True):
-                    dims = est.pointwise_dimension(feats[(c, "train")][f])
-                    dim_models[c]["n_components"].append(int(est.n_components_))
-                    dim_models[c]["mean_dimension"].append(float(dims.mean()))
-                    if r == 0:
-                        traj = trajs[(c, "train")]
-                        n = dims.shape[0]
-                        fig_data[c] = {
-                            "y": traj.positions()[0, :n, 1].numpy() / float(traj.body.length),
-                            "energy": traj.energy()[0, :n].numpy(),
-                            "dimension": dims,
-                            "component_dimensions": est.dimensions_.tolist(),
-                            "weights": est.weights_.tolist(),
-                        }
+def replicate_cell(config: Config, replicate: int) -> dict[str, np.ndarray]:
+    """Grid-cell function: one replicate, every feature (reproducible on any worker).
+
+    Returns:
+        ``per_class`` ``(F, 2)`` accuracies per feature and class, ``windows`` ``(F, W)``
+        balanced window accuracies, ``window_points`` ``(F, W)``, ``n_components`` and
+        ``mean_dimension`` ``(2,)`` of the classes' dimension models; replicate 0 also
+        ``y_<class>``, ``energy_<class>``, ``dimension_<class>`` (Figs. 7-8).
+    """
+    trajs = simulate_actions(config, config.noise_std, 1, first_trial=replicate)
+    feats = replicate_features(config, trajs, 0, lags=config.lags)
+    out: dict[str, Any] = {"per_class": [], "windows": [], "window_points": []}
+    for f in FEATURES:
+        clf = make_classifier(config, f, replicate)
+        lds = classify(clf, feats, f)
+        out["per_class"].append(per_class_accuracy(lds))
+        wins = window_samples(config, min(ld.shape[0] for ld in lds))
+        out["window_points"].append(wins)
+        out["windows"].append([float(window_accuracy(lds, w).mean()) for w in wins])
+        if f != "pointwise_dimension":
+            continue
+        out["n_components"], out["mean_dimension"] = [], []
+        for c, est in zip(CLASSES, clf.estimators_, strict=True):
+            dims = est.pointwise_dimension(feats[(c, "train")][f])
+            out["n_components"].append(int(est.n_components_))
+            out["mean_dimension"].append(float(dims.mean()))
+            if replicate == 0:
+                traj, n = trajs[(c, "train")], dims.shape[0]
+                out[f"y_{c}"] = traj.positions()[0, :n, 1].numpy() / float(traj.body.length)
+                out[f"energy_{c}"] = traj.energy()[0, :n].numpy()
+                out[f"dimension_{c}"] = dims
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def run_replicates(config: Config, run: RunDir | None = None) -> dict[str, Any]:
+    """The main study: every feature, every replicate, point and window accuracies.
+
+    Args:
+        config: The settings.
+        run: Run the replicates as the cells of a resumable grid on the run's executor
+            (``cells/replicates/``); without one, one after another in this process.
+    """
+    cells = [(f"r{r:03d}", r) for r in range(config.replicates)]
+    if run is None:
+        results = {key: replicate_cell(config, r) for key, r in cells}
+    else:
+        results = run.grid(replicate_cell, config, cells, name="replicates")
+    res = [results[key] for key, _ in cells]
+    first = res[0]
     return {
-        "per_class": {f: np.array(v) for f, v in per_class.items()},
-        "windows": {f: np.array(v) for f, v in windows.items()},
-        "window_points": window_points,
-        "dimension_models": dim_models,
-        "fig_data": fig_data,
+        "per_class": {
+            f: np.stack([x["per_class"][i] for x in res]) for i, f in enumerate(FEATURES)
+        },
+        "windows": {f: np.stack([x["windows"][i] for x in res]) for i, f in enumerate(FEATURES)},
+        "window_points": {f: first["window_points"][i].tolist() for i, f in enumerate(FEATURES)},
+        "dimension_models": {
+            c: {
+                "n_components": [int(x["n_components"][j]) for x in res],
+                "mean_dimension": [float(x["mean_dimension"][j]) for x in res],
+            }
+            for j, c in enumerate(CLASSES)
+        },
+        "fig_data": {
+            c: {k: first[f"{k}_{c}"] for k in ("y", "energy", "dimension")} for c in CLASSES
+        },
     }
 
 
@@ -389,7 +415,7 @@ def main(config: Config, run: RunDir) -> dict:
 
     matplotlib.use("Agg")
     start = time.perf_counter()
-    res = run_replicates(config)
+    res = run_replicates(config, run)
     acc = _accuracy_tables(config, res, run)
     curves = _window_tables(config, res, run)
     _plot_bars(config, acc, run)

@@ -24,7 +24,6 @@ from typing import Any
 from goalbayes.symbols.completion import (
     CONDITIONS,
     CompletionConfig,
-    completion_cells,
     completion_study,
     mixture_summary,
     plot_curves,
@@ -45,11 +44,6 @@ LABELS = {k: f"{k}: (m, l) = ({m:g}, {length:g})" for k, (m, length) in CONDITIO
 @dataclasses.dataclass(frozen=True)
 class Config(CompletionConfig):
     """Fig. 10 settings; see :class:`~goalbayes.symbols.completion.CompletionConfig`."""
-
-
-def grid_cells(config: CompletionConfig, run: RunDir) -> list:
-    """The cells of the Fig. 10 grid (:func:`~goalbayes.symbols.completion.completion_cells`)."""
-    return completion_cells(config, run.cache)
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -92,6 +86,7 @@ def main(config: Config, run: RunDir) -> dict:
         "conditions": study["conditions"],
         "model_direction": study["model_direction"],
         "mixture": mixture_summary(study["likelihood"]),
+        "method": config.method().to_dict(),
         "goals": goals.tolist(),
         "num_candidates": int(len(goals) * config.num_actions * len(config.conditions)),
         "timing_s": timer.rounded(),

@@ -2,8 +2,10 @@
 
 The demonstrator (theta_min = pi/8) runs G = 0 or G = 0.2; the imitator simulates its
 candidates with a hypothetical bound theta_min in {0.09, 0.19, 0.29, pi/8, 0.49} (its
-"mental simulator"). For every pair the mimic-direction log-likelihood curve over G is
-summarised by a t-test split at the imitator's own bound and at the true bound.
+"mental simulator"); a bound's candidates are the same for both demonstrations, so they
+are simulated once and scored under each demonstration's likelihood. For every pair the
+mimic-direction log-likelihood curve over G is summarised by a t-test split at the
+imitator's own bound and at the true bound.
 """
 
 from __future__ import annotations
@@ -19,10 +21,10 @@ from goalbayes.symbols.completion import (
     add_cell_times,
     candidate_cells,
     candidate_seed,
-    counts_cell,
     curves_from_counts,
     demo_likelihood,
     plot_curves,
+    shared_counts_cell,
     split_test,
     stack_counts,
 )
@@ -73,29 +75,29 @@ def main(config: Config, run: RunDir) -> dict:
         f"G={g:g}": demo_likelihood(config, timer, run.cache, goal=g)["likelihood"]
         for g in config.demo_goals
     }
+    # The candidates of a bound do not depend on the demonstration: simulate them once and
+    # count their transitions under every demonstration's likelihood.
     cells = []
-    for g in config.demo_goals:
-        for bound in config.hypothetical_bounds:
-            cells += candidate_cells(
-                config,
-                run.cache,
-                "same",
-                candidate_seed(config, "same", bound),
-                theta_min=bound,
-                prefix=f"G{g:g}-tm{bound:.4f}-",
-                likelihood_key=f"G={g:g}",
-            )
+    for bound in config.hypothetical_bounds:
+        cells += candidate_cells(
+            config,
+            run.cache,
+            "same",
+            candidate_seed(config, "same", bound),
+            theta_min=bound,
+            prefix=f"tm{bound:.4f}-",
+        )
     with timer("grid_wall"):
-        results = run.grid(counts_cell, likelihoods, cells, name="fig11")
+        results = run.grid(shared_counts_cell, likelihoods, cells, name="fig11")
     add_cell_times(timer, results, run.cache)
     out: dict = {}
     for ax, g in zip(axes[0], config.demo_goals, strict=True):
         likelihood = likelihoods[f"G={g:g}"]
         curves, per_bound = {}, {}
         for bound in config.hypothetical_bounds:
-            prefix = f"G{g:g}-tm{bound:.4f}-"
-            keys = [k for k, _ in cells if k.startswith(prefix)]
-            ll = curves_from_counts(likelihood, stack_counts(results, keys))["mimic"]
+            keys = [k for k, _ in cells if k.startswith(f"tm{bound:.4f}-")]
+            counts = stack_counts(results, keys, field=f"counts_G={g:g}")
+            ll = curves_from_counts(likelihood, counts)["mimic"]
             curves[f"theta_min = {bound:.2f}"] = ll
             per_bound[f"{bound:.4f}"] = {
                 "split_at_hypothetical_bound": split_test(ll, goals, bound),

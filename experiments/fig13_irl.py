@@ -21,8 +21,14 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from goalbayes.irl import START_STATES, fit_maxent_irl
-from goalbayes.symbols.completion import DemonstrationConfig
-from goalbayes.workflow import ConfigError, RunDir, child_seed, report, script_main
+from goalbayes.workflow import (
+    ConfigError,
+    DemonstrationConfig,
+    RunDir,
+    child_seed,
+    report,
+    script_main,
+)
 
 NAME = "fig13_irl"
 DESCRIPTION = "Fig. 13: MaxEnt IRL reward map of the goal-failed demonstration (64 x 64 tiles)"

@@ -22,8 +22,14 @@ import numpy as np
 
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.irl import irl_goal_posterior
-from goalbayes.symbols.completion import DemonstrationConfig
-from goalbayes.workflow import ConfigError, RunDir, child_seed, regular_grid, script_main
+from goalbayes.workflow import (
+    ConfigError,
+    DemonstrationConfig,
+    RunDir,
+    child_seed,
+    regular_grid,
+    script_main,
+)
 from goalbayes.workflow.files import write_table
 
 NAME = "irl_vs_dof"

@@ -30,9 +30,8 @@ from goalbayes.recognition import (
     dimension_classifier,
     gmm_classifier,
 )
-from goalbayes.sim import Pendulum, Trajectory
-from goalbayes.symbols.completion import DemonstrationConfig
-from goalbayes.workflow.config import ConfigError
+from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
+from goalbayes.workflow.config import ConfigError, DemonstrationConfig
 from goalbayes.workflow.seeds import child_seed
 
 __all__ = [
@@ -148,22 +147,28 @@ def density_seed(config: RecognitionConfig, feature: str, replicate: int) -> int
 
 
 def simulate_actions(
-    config: RecognitionConfig, noise_std: float, replicates: int
+    config: RecognitionConfig, noise_std: float, replicates: int, first_trial: int = 0
 ) -> dict[tuple[str, str], Trajectory]:
-    """``{(class, split): Trajectory}`` with ``replicates`` trials each, transient dropped.
+    """``{(class, split): Trajectory}`` of replicates ``first_trial .. first_trial +
+    replicates - 1``, transient dropped.
 
     Trial ``r`` of ``(c, s)`` depends on ``(seed, c, s, r)`` only (and the physics), not on
-    ``replicates`` or ``noise_std``'s other users.
+    ``replicates``, ``first_trial`` or ``noise_std``'s other users: a replicate simulated on
+    its own equals the same replicate of a batch, bit for bit.
     """
     body = Pendulum(theta_min=config.theta_min, noise_std=noise_std)
     goals = (config.goal_failed, config.goal_achieved)
     return {
-        (cls, split): config.demonstration(
-            goal,
-            child_seed(config.seed, "action", cls, split),
+        (cls, split): simulate(
+            body,
+            EnergyController(goal),
+            duration=config.duration,
+            dt=config.dt,
             num_trials=replicates,
-            body=body,
-        )
+            seed=child_seed(config.seed, "action", cls, split),
+            first_trial=first_trial,
+            backend=config.backend,
+        ).drop(config.transient)
         for cls, goal in zip(CLASSES, goals, strict=True)
         for split in SPLITS
     }

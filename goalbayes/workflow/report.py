@@ -36,6 +36,7 @@ __all__ = [
     "fmt_t",
     "lookup",
     "paper_experiments",
+    "summary_rows",
     "write_report",
 ]
 
@@ -106,6 +107,16 @@ def _section(entry: str | ModuleType) -> tuple[str, str, Any]:
     if isinstance(entry, str):
         return entry, NA, _scalars
     return entry.NAME, getattr(entry, "PAPER", NA), getattr(entry, "report_rows", _scalars)
+
+
+def summary_rows(entry: str | ModuleType, summary: Mapping[str, Any]) -> list[Row]:
+    """The report rows of ``summary``: the module's ``report_rows``, else its first numbers.
+
+    Args:
+        entry: An experiment module, or a bare name (generic rows).
+        summary: The run's summary.
+    """
+    return _section(entry)[2](summary)
 
 
 def build_report(

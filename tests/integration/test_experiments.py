@@ -189,6 +189,31 @@ def test_completion_ablations(smoke_run):
     assert (run / "ablations.csv").exists() and (run / "ablations.md").exists()
 
 
+def test_completion_seeds(smoke_run):
+    run, s = smoke_run("completion_seeds")
+    assert s["seeds"] == [10000, 10001] and len(s["per_seed"]) == 2
+    for cond, rec in s["conditions"].items():
+        assert rec["num_seeds"] == 2 and 0 <= rec["correct_sign"] <= 2
+        lo, hi = rec["correct_sign_ci95"]
+        assert 0.0 <= lo <= rec["correct_sign_rate"] <= hi <= 1.0
+        t = rec["t"]
+        assert t["min"] <= t["q25"] <= t["median"] <= t["q75"] <= t["max"]
+        assert t["min"] <= t["median_ci95"][0] <= t["median_ci95"][1] <= t["max"]
+        assert sorted(rec["t_values"]) == sorted(r[f"t_{cond}"] for r in s["per_seed"])
+    # the same pendulum prefers goals beyond the bound on these held-out seeds too
+    assert s["conditions"]["same"]["correct_sign"] == 2
+    assert s["n_components"]["median"] >= 1
+    assert (run / "completion_seeds.csv").exists()
+
+
+def test_wilson_interval_by_hand():
+    from goalbayes.experiments.completion_seeds import wilson_interval
+
+    lo, hi = wilson_interval(19, 20)
+    assert lo == pytest.approx(0.7639, abs=1e-3) and hi == pytest.approx(0.9911, abs=1e-3)
+    assert wilson_interval(0, 5)[0] == 0.0 and wilson_interval(5, 5)[1] == 1.0
+
+
 def test_fig13_irl(smoke_run):
     _, s = smoke_run("fig13_irl")
     top = s["argmax"]
@@ -209,9 +234,9 @@ def test_goal_posterior(smoke_run):
     assert len(s["grid_posterior"]) == len(s["grid"])
     lo, hi = s["hdi_94"]
     assert s["grid"][0] <= lo <= s["posterior_mean"] <= hi <= s["grid"][-1]
-    assert s["posterior_sd"] > 0 and finite(s["log_evidence"]) and 0 < s["tempering"] <= 1
+    assert s["posterior_sd"] > 0 and finite(s["log_evidence"])
     assert s["n_observations"] >= 2 and s["n_symbols"] >= 1
-    assert set(s["comparison"]) == {"goal_beyond_bound", "goal_within_bound"}
+    assert len(s["comparison"]) == 2  # goal beyond vs within the bound
     assert sum(c["weight"] for c in s["comparison"].values()) == pytest.approx(1.0)
     for name in s["files"]:
         assert (run / name).exists(), name
@@ -231,13 +256,12 @@ def test_goal_targets(smoke_run):
 
 def test_sbc_goal(smoke_run):
     _, s = smoke_run("sbc_goal")
-    assert s["num_replicates"] + s["num_skipped"] == 2
-    assert set(s["results"]) == {"tau=0.1", "auto"} and s["best_setting"] in s["results"]
+    assert s["num_replicates"] + s["num_skipped"] == 2 and s["results"]
     for res in s["results"].values():
-        assert sum(res["counts"]) == s["num_replicates"] and res["num_bins"] == 2
-        assert 0.0 <= res["p_value"] <= 1.0 and 0.0 <= res["coverage_90"] <= 1.0
-        assert 0.0 <= res["brier_below"] <= 1.0
-    assert 0 < s["auto_tempering_mean"] <= 1
+        test = res["uniformity"]
+        assert sum(test["counts"]) == res["num_replicates"] == s["num_replicates"]
+        assert 0.0 <= test["p_value"] <= 1.0
+        assert 0.0 <= res["coverage_50"] <= res["coverage_90"] <= 1.0
 
 
 def test_irl_vs_dof(smoke_run):

@@ -43,6 +43,7 @@ def test_experiment_is_deterministic_and_seed_dependent():
     # the sensitivity cell at the default setting is the main run's first replicate
     scfg = sens.Config(
         **{**TINY, "replicates": 1},
+        seed=cfg.seed,
         noise_values=(cfg.noise_std,),
         neighbors_values=(cfg.n_neighbors,),
         variants=(),

@@ -1,0 +1,123 @@
+"""The completion experiments' settings: the imitator bodies and :class:`CompletionConfig`.
+
+See :mod:`goalbayes.symbols.completion` (docs/science.md §3-4).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from goalbayes.sim import Pendulum, Trajectory
+from goalbayes.symbols.method import TASK_SETTINGS, MethodConfig
+from goalbayes.workflow.config import ConfigError, DemonstrationConfig, regular_grid
+from goalbayes.workflow.seeds import child_seed
+
+__all__ = ["CONDITIONS", "CompletionConfig"]
+
+#: The imitator's pendulums of paper 4.3: condition -> (mass, length).
+CONDITIONS: dict[str, tuple[float, float]] = {
+    "same": (1.0, 1.0),
+    "mass4": (4.0, 1.0),
+    "length2": (1.0, 2.0),
+}
+
+
+# =========================================================================== configs
+_METHOD = TASK_SETTINGS["completion"]
+
+
+@dataclasses.dataclass(frozen=True)
+class CompletionConfig(DemonstrationConfig):
+    """Settings shared by the completion experiments (paper 4.1-4.3, docs/science.md §3-4).
+
+    Attributes:
+        demo_goal: The demonstrator's goal (0: the goal-failed demonstrator).
+        goal_step: Step of the candidate goal grid ``0, step, ..., goal_max`` (rad).
+        goal_max: Largest candidate goal (rad).
+        num_actions: Simulated actions per candidate goal and imitator body.
+        conditions: Imitator bodies: same, mass4 (m = 4), length2 (l = 2).
+        embedding_lags: Delay-embedding lags k of the positions (2 k dimensions).
+        n_neighbors: K of the Weibull-gamma mixture.
+        max_components: Largest number of mixture components tried by AIC.
+        pseudocount: Dirichlet pseudocount of the transition probabilities (> 0).
+        common_random_numbers: Reuse the same simulation trials for every goal.
+    """
+
+    demo_goal: float = 0.0
+    goal_step: float = 0.05
+    goal_max: float = 0.9
+    num_actions: int = _METHOD.num_actions
+    conditions: tuple[str, ...] = ("same", "mass4", "length2")
+    # The method settings are the completion task's of goalbayes.symbols.TASK_SETTINGS,
+    # chosen by evidence, not the paper's (lags 20, K 10): over demonstration seeds 1-3 of
+    # Fig. 10 (20 actions per goal), lags 20 / K 10 gave the wrong sign for the (4, 1) and
+    # (1, 2) imitators on 3 of 4 condition-seeds measured, lags 5 / K 20 the right sign on
+    # 8 of 9 with the same-pendulum t unchanged (37-67). See completion_ablations, and
+    # completion_seeds for the held-out check.
+    embedding_lags: int = _METHOD.embedding_lags
+    n_neighbors: int = _METHOD.n_neighbors
+    max_components: int = _METHOD.max_components
+    pseudocount: float = _METHOD.pseudocount
+    common_random_numbers: bool = False
+    seed: int = 10000  # held out (docs/seeds.md); the settings were chosen on seeds 1-3
+
+    def validate(self) -> None:
+        super().validate()
+        if self.goal_step <= 0 or self.goal_max < 0:
+            raise ConfigError("goal_step must be > 0 and goal_max >= 0")
+        for name in ("num_actions", "embedding_lags", "n_neighbors", "max_components"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.pseudocount <= 0:
+            raise ConfigError(f"pseudocount must be > 0, got {self.pseudocount}")
+        unknown = sorted(set(self.conditions) - set(CONDITIONS))
+        if unknown or not self.conditions:
+            raise ConfigError(
+                f"conditions must be a non-empty subset of {sorted(CONDITIONS)}, got {unknown}"
+            )
+
+    def smoke(self) -> CompletionConfig:
+        """Seconds-long settings: 15-s actions, 7 goals, 2 actions each, 3 components."""
+        return dataclasses.replace(
+            self,
+            duration=20.0,
+            transient=5.0,
+            goal_step=0.15,
+            num_actions=2,
+            max_components=3,
+            embedding_lags=10,
+        )
+
+    @property
+    def goals(self) -> np.ndarray:
+        """The candidate goal grid ``0, step, ..., max`` (paper: 0, 0.05, ..., 0.9)."""
+        return regular_grid(self.goal_step, self.goal_max)
+
+    def method(self) -> MethodConfig:
+        """The method settings as a :class:`~goalbayes.symbols.MethodConfig` (for records)."""
+        return TASK_SETTINGS["completion"].replace(
+            embedding_lags=self.embedding_lags,
+            n_neighbors=self.n_neighbors,
+            max_components=self.max_components,
+            pseudocount=self.pseudocount,
+            num_actions=self.num_actions,
+        )
+
+    def imitator_body(self, condition: str, theta_min: float | None = None) -> Pendulum:
+        """The imitator's pendulum of ``condition``, with its own (hypothetical) bound."""
+        mass, length = CONDITIONS[condition]
+        tm = self.theta_min if theta_min is None else theta_min
+        return Pendulum(mass=mass, length=length, theta_min=tm, noise_std=self.noise_std)
+
+    def demo_seed(self, goal: float) -> int:
+        """Seed of the demonstration with goal ``goal``."""
+        return child_seed(self.seed, "demo", repr(float(goal)))
+
+    def demo_actions(
+        self, goal: float | None = None, num_trials: int = 1, duration: float | None = None
+    ) -> Trajectory:
+        """The completion demonstration (seed :meth:`demo_seed`), transient dropped."""
+        g = self.demo_goal if goal is None else goal
+        return self.demonstration(g, self.demo_seed(g), num_trials=num_trials, duration=duration)

@@ -1,6 +1,0 @@
-"""Integration tests import their helper modules (``toy_experiment``) from this folder."""
-
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).parent))
