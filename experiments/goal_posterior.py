@@ -24,10 +24,9 @@ import time
 
 import numpy as np
 
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.workflow.runs import (
+from goalbayes.workflow import (
     ConfigError,
-    ExperimentConfig,
+    DemonstrationConfig,
     RunDir,
     child_seed,
     regular_grid,
@@ -39,15 +38,10 @@ DESCRIPTION = "Posterior over the goal G of a goal-failed (or a user's observed)
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(ExperimentConfig):
+class Config(DemonstrationConfig):
     """Settings of the goal-posterior job (docs/science.md §3, §4.3; models/goal.py)."""
 
-    theta_min: float = math.pi / 8
     demo_goal: float = 0.0
-    noise_std: float = 1.0
-    duration: float = 60.0
-    transient: float = 10.0
-    dt: float = 0.01
     observed_path: str | None = None
     imitator_mass: float = 1.0
     imitator_length: float = 1.0
@@ -57,18 +51,14 @@ class Config(ExperimentConfig):
     candidate_duration: float = 60.0
     embedding_lags: int = 5
     max_components: int = 8
-    tempering: float | str = "auto"
+    tempering: float = 1.0  # 1 = the stated model; < 1 only for a sensitivity analysis
     engine: str = "grid"
     num_samples: int = 2000
     compare_models: bool = True
-    seed: int = 1
+    seed: int = 10000  # held out (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if not 0.0 <= self.theta_min < math.pi:
-            raise ConfigError(f"theta_min must be in [0, pi), got {self.theta_min}")
-        if self.dt <= 0 or not 0 <= self.transient < self.duration:
-            raise ConfigError("need dt > 0 and 0 <= transient < duration")
         if self.candidate_duration <= self.transient:
             raise ConfigError("candidate_duration must exceed transient")
         if self.goal_step <= 0 or not 0 < self.goal_max < math.pi:
@@ -80,10 +70,7 @@ class Config(ExperimentConfig):
             raise ConfigError("imitator_mass and imitator_length must be > 0")
         if self.engine not in ("grid", "svi", "importance"):
             raise ConfigError(f"engine must be grid, svi or importance, got {self.engine!r}")
-        if isinstance(self.tempering, str):
-            if self.tempering != "auto":
-                raise ConfigError(f"tempering must be 'auto' or a float, got {self.tempering!r}")
-        elif not 0 < self.tempering <= 1:
+        if isinstance(self.tempering, str) or not 0 < self.tempering <= 1:
             raise ConfigError(f"tempering must be in (0, 1], got {self.tempering}")
         if self.observed_path is not None:
             from goalbayes.sim.io import load_series
@@ -116,16 +103,7 @@ def load_demonstration(config: Config):
 
         t, th = load_series(config.observed_path)
         return as_demonstration(t, th, theta_min=config.theta_min, noise_std=config.noise_std)
-    body = Pendulum(theta_min=config.theta_min, noise_std=config.noise_std)
-    return simulate(
-        body,
-        EnergyController(config.demo_goal),
-        duration=config.duration,
-        dt=config.dt,
-        num_trials=1,
-        seed=child_seed(config.seed, "demo"),
-        backend="numba",
-    ).drop(config.transient)
+    return config.demonstration(config.demo_goal, child_seed(config.seed, "demo"))
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -188,10 +166,10 @@ def main(config: Config, run: RunDir) -> dict:
     if config.compare_models and np.any(goals < tm) and np.any(goals >= tm):
         below = torch.as_tensor((goals < tm - 1e-9).astype(float))
         models = {
-            "goal_beyond_bound": infer_goal(
+            "goal_in_infeasible_region": infer_goal(
                 demo, table=table, prior=dist.Categorical(below / below.sum())
             ),
-            "goal_within_bound": infer_goal(
+            "goal_feasible": infer_goal(
                 demo, table=table, prior=dist.Categorical((1 - below) / (1 - below).sum())
             ),
         }
@@ -223,18 +201,23 @@ def main(config: Config, run: RunDir) -> dict:
             color="C1",
             label=f"{config.engine} (scaled)",
         )
-    ax.axvline(tm, ls="--", c="k", lw=1, label=f"theta_min = {tm:.3f}")
-    ax.set(xlabel="goal angle G (rad)", ylabel="probability", title="P(G | demonstration)")
+    ax.axvline(tm, ls="--", c="k", lw=1, label=f"bound theta_min = {tm:.3f}")
+    ax.set(
+        xlabel="goal angle G (rad)",
+        ylabel="probability",
+        title="Which goal explains the demonstration?",
+    )
     ax.legend(fontsize=8)
     ax = axes[1]
     xs = np.linspace(0, config.goal_max, 400)
     ax.plot(xs, [post.cdf(x) for x in xs], c="C0")
-    ax.axvline(tm, ls="--", c="k", lw=1)
+    ax.axvline(tm, ls="--", c="k", lw=1, label=f"bound theta_min = {tm:.3f}")
+    ax.legend(fontsize=8)
     p_below = post.prob_below(tm - 1e-9)
     ax.set(
         xlabel="goal angle G (rad)",
         ylabel="P(G <= x)",
-        title=f"P(G < theta_min) = {p_below:.3f}",
+        title=f"Probability that the goal is in the infeasible region: {p_below:.3f}",
         ylim=(0, 1.02),
     )
     run.save_figure("goal_posterior.png", fig)
@@ -249,10 +232,15 @@ def main(config: Config, run: RunDir) -> dict:
         "posterior_sd": post.sd(),
         "hdi_94": [hdi[0], hdi[1]],
         "log_evidence": post.log_evidence,
-        "ess": post.ess,
+        post.concentration_name: post.ess,
         "grid": goals.tolist(),
         "grid_posterior": probs.tolist(),
         "tempering": table.tempering,
+        "implied_tempering": table.info["implied_tempering"],
+        "tempering_sensitivity": {
+            f"{tau:g}": infer_goal(demo, table=table.with_tempering(tau)).prob_below(tm - 1e-9)
+            for tau in (0.05, 0.1, 0.2, 0.5, 1.0)
+        },
         "mean_run_length": table.info["mean_run_length"],
         "n_observations": table.n_obs,
         "n_symbols": table.info["n_symbols"],

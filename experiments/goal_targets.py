@@ -12,15 +12,13 @@ the continuous model the sampling engines target).
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 
 import numpy as np
 
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.workflow.runs import (
+from goalbayes.workflow import (
     ConfigError,
-    ExperimentConfig,
+    DemonstrationConfig,
     RunDir,
     child_seed,
     regular_grid,
@@ -32,30 +30,28 @@ DESCRIPTION = "P(G < theta_min) for goal-failed vs goal-achieved demonstrations 
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(ExperimentConfig):
+class Config(DemonstrationConfig):
     """Target-check settings (defaults as in experiments/goal_posterior.py)."""
 
-    theta_min: float = math.pi / 8
-    noise_std: float = 1.0
-    duration: float = 60.0
-    transient: float = 10.0
     goal_step: float = 0.05
     goal_max: float = 0.9
     num_trials: int = 8
     candidate_duration: float = 60.0
     embedding_lags: int = 5
-    tempering: float | str = "auto"
+    tempering: float = 1.0  # 1 = the stated model (no tempering)
     num_seeds: int = 10
     engines: tuple[str, ...] = ("grid", "importance", "svi")
     num_samples: int = 2000
-    seed: int = 100
+    seed: int = 10000  # held out: demonstration seeds 10000.. (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if not 0 < self.theta_min < math.pi:
+        if self.theta_min <= 0:
             raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
         if self.num_seeds < 1:
             raise ConfigError("num_seeds must be >= 1")
+        if isinstance(self.tempering, str) or not 0 < self.tempering <= 1:
+            raise ConfigError(f"tempering must be in (0, 1], got {self.tempering!r}")
         bad = sorted(set(self.engines) - {"grid", "importance", "svi"})
         if bad or "grid" not in self.engines:
             raise ConfigError(f"engines must include grid and be among grid/importance/svi: {bad}")
@@ -88,18 +84,10 @@ def main(config: Config, run: RunDir) -> dict:
     from goalbayes.models.goal import build_likelihood_table, infer_goal
 
     tm = config.theta_min
-    body = Pendulum(theta_min=tm, noise_std=config.noise_std)
     rows = []
-    for kind, goal in (("goal_failed", 0.0), ("goal_achieved", tm)):
+    for kind, goal in (("goal_failed", config.goal_failed), ("goal_achieved", tm)):
         for s in range(config.num_seeds):
-            demo = simulate(
-                body,
-                EnergyController(goal),
-                duration=config.duration,
-                num_trials=1,
-                seed=child_seed(config.seed + s, "demo"),
-                backend="numba",
-            ).drop(config.transient)
+            demo = config.demonstration(goal, child_seed(config.seed + s, "demo"))
             tab = build_likelihood_table(
                 demo,
                 axes={"G": config.goals},
@@ -150,8 +138,9 @@ def main(config: Config, run: RunDir) -> dict:
     for i, kind in enumerate(("goal_failed", "goal_achieved")):
         vals = out[kind]["p_below_grid"]
         ax.scatter(np.full(len(vals), i) + np.linspace(-0.15, 0.15, len(vals)), vals, s=14)
-    ax.axhline(0.95, ls="--", c="C0", lw=0.8)
-    ax.axhline(0.2, ls="--", c="C1", lw=0.8)
+    ax.axhline(0.95, ls="--", c="C0", lw=0.8, label="goal-failed target (>= 0.95)")
+    ax.axhline(0.2, ls="--", c="C1", lw=0.8, label="goal-achieved target (<= 0.2)")
+    ax.legend(fontsize=7)
     ax.set(
         xticks=[0, 1],
         xticklabels=["goal-failed", "goal-achieved"],

@@ -1,29 +1,25 @@
-"""Simulation-based calibration of the grid posterior over G (and the tempering choice).
+"""Simulation-based calibration of the goal posterior, run through ``infer_goal`` itself.
 
 For each replicate r: draw ``G_r`` from the uniform prior on a small grid, simulate a
-demonstration with goal ``G_r`` on the pendulum (theta_min = pi/8), build the
-likelihood table of :func:`goalbayes.models.goal.build_likelihood_table` (its own mixture,
-swings and candidates), and compute the grid posterior. The table is untempered, so every
-tempering ``tau`` in ``taus`` (and ``"auto"``, ``1 / mean run length``) is evaluated on the
-same replicates at no extra cost. The calibration statistic is the randomised PIT
-``u_r = P(G < G_r) + V_r P(G = G_r)``, ``V_r ~ U(0, 1)``, uniform on (0, 1) for a calibrated
-posterior; its rank ``floor(num_bins u_r)`` is tested for uniformity by a chi-square test
-(:func:`goalbayes.diagnostics.sbc_uniformity`). Also reported: the coverage of the central
-50% and 90% credible sets and ``P(G < theta_min)`` against the truth.
+demonstration with goal ``G_r`` on the pendulum (theta_min = pi/8) and infer its posterior
+with :func:`goalbayes.models.goal.infer_goal` (its own mixture, swings and candidates).
+:func:`goalbayes.diagnostics.sbc` returns the randomised PIT ranks of ``G_r`` and of the
+indicator ``G_r < theta_min`` (uniform for a calibrated posterior; chi-square tests) and
+the coverage of the central 50 % and 90 % credible sets, separately for true goals below
+and above theta_min. ``tau = 1`` is the stated model (no tempering); the other ``taus``
+reuse each replicate's table as a sensitivity analysis, never to choose an exponent.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 
 import numpy as np
 
-from goalbayes.sim.pendulum import EnergyController, Pendulum, simulate
-from goalbayes.workflow.runs import (
+from goalbayes.workflow import (
     ConfigError,
-    ExperimentConfig,
+    DemonstrationConfig,
     RunDir,
     child_seed,
     numpy_rng,
@@ -38,26 +34,22 @@ DESCRIPTION = (
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(ExperimentConfig):
+class Config(DemonstrationConfig):
     """SBC settings: a small grid and short simulations so that replicates are cheap."""
 
-    theta_min: float = math.pi / 8
-    noise_std: float = 1.0
-    duration: float = 60.0
-    transient: float = 10.0
     goal_step: float = 0.1
     goal_max: float = 0.9
     num_trials: int = 6
     candidate_duration: float = 40.0
     embedding_lags: int = 5
-    num_replicates: int = 60
+    num_replicates: int = 200
     num_bins: int = 5
-    taus: tuple[float, ...] = (1.0, 0.3, 0.1, 0.03)
-    seed: int = 7
+    taus: tuple[float, ...] = (1.0, 0.3, 0.1)
+    seed: int = 10000  # held out (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if not 0 < self.theta_min < math.pi:
+        if self.theta_min <= 0:
             raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
         if self.num_replicates < 2 or self.num_bins < 2:
             raise ConfigError("num_replicates and num_bins must be >= 2")
@@ -78,7 +70,7 @@ class Config(ExperimentConfig):
             candidate_duration=15.0,
             num_replicates=2,
             num_bins=2,
-            taus=(0.1,),
+            taus=(1.0,),
         )
 
     @property
@@ -86,99 +78,91 @@ class Config(ExperimentConfig):
         return regular_grid(self.goal_step, self.goal_max)
 
 
-def _posterior(log_lik: np.ndarray, tau: float) -> np.ndarray:
-    lp = tau * log_lik.sum(-1)
-    w = np.exp(lp - lp.max())
-    return w / w.sum()
-
-
 def main(config: Config, run: RunDir) -> dict:
-    """Run the SBC replicates, plot rank histograms, return the tests per tempering."""
+    """Run SBC through ``infer_goal`` (:func:`goalbayes.diagnostics.sbc`) per tempering.
+
+    ``tau = 1`` is the stated model (no tempering); other ``taus`` are a sensitivity
+    analysis on the same replicates (one table per replicate, reused), never a choice.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from goalbayes.diagnostics import sbc_uniformity
-    from goalbayes.models.goal import build_likelihood_table
+    from goalbayes.diagnostics import sbc
+    from goalbayes.models.goal import build_likelihood_table, infer_goal
 
     goals = config.goals
-    body = Pendulum(theta_min=config.theta_min, noise_std=config.noise_std)
     rng = numpy_rng(config.seed, "sbc")
-    truth_idx, tables, autos = [], [], []
-    for r in range(config.num_replicates):
-        k = int(rng.integers(len(goals)))
-        demo = simulate(
-            body,
-            EnergyController(float(goals[k])),
-            duration=config.duration,
-            num_trials=1,
-            seed=child_seed(config.seed, "demo", r),
-            backend="numba",
-        ).drop(config.transient)
-        try:
-            tab = build_likelihood_table(
-                demo,
-                axes={"G": goals},
-                num_trials=config.num_trials,
-                duration=config.candidate_duration,
-                transient=config.transient,
-                embedding_lags=config.embedding_lags,
-                seed=child_seed(config.seed, "candidates", r),
-            )
-        except ValueError:  # e.g. fewer than two swings: skip, counted below
-            continue
-        truth_idx.append(k)
-        tables.append(tab.log_lik)
-        autos.append(tab.tempering)
-    settings = {f"tau={t:g}": t for t in config.taus}
-    settings["auto"] = None
-    v = rng.uniform(size=len(tables))
+    truths = goals[rng.integers(len(goals), size=config.num_replicates)]
+    tables: dict = {}
+
+    def simulate_demo(truth: float, r: int):
+        return config.demonstration(truth, child_seed(config.seed, "demo", r))
+
+    def infer_at(tau: float):
+        def infer(demo, r: int):
+            if r not in tables:
+                tables[r] = build_likelihood_table(
+                    demo,
+                    axes={"G": goals},
+                    num_trials=config.num_trials,
+                    duration=config.candidate_duration,
+                    transient=config.transient,
+                    embedding_lags=config.embedding_lags,
+                    seed=child_seed(config.seed, "candidates", r),
+                )
+            return infer_goal(demo, table=tables[r].with_tempering(tau))
+
+        return infer
+
     out: dict = {}
     fig, axes = plt.subplots(
-        1, len(settings), figsize=(3.2 * len(settings), 3), constrained_layout=True, squeeze=False
-    )
-    for ax, (label, tau) in zip(axes[0], settings.items(), strict=True):
-        pits, cover50, cover90, p_below, below_true = [], [], [], [], []
-        for i, (ll, k) in enumerate(zip(tables, truth_idx, strict=True)):
-            w = _posterior(ll, autos[i] if tau is None else tau)
-            c = np.cumsum(w)
-            lo = c[k] - w[k]
-            u = lo + v[i] * w[k]
-            pits.append(u)
-            cover50.append(0.25 <= u <= 0.75)
-            cover90.append(0.05 <= u <= 0.95)
-            p_below.append(float(w[goals < config.theta_min].sum()))
-            below_true.append(bool(goals[k] < config.theta_min))
-        pits = np.asarray(pits)
-        ranks = np.minimum((pits * config.num_bins).astype(int), config.num_bins - 1)
-        test = sbc_uniformity(ranks, config.num_bins, config.num_bins)
-        pb, bt = np.asarray(p_below), np.asarray(below_true)
+        2, len(config.taus), figsize=(3.4 * len(config.taus), 5.6), constrained_layout=True,
+        squeeze=False,
+    )  # fmt: skip
+    for col, tau in enumerate(config.taus):
+        res = sbc(
+            simulate_demo, infer_at(tau), truths, bound=config.theta_min,
+            num_bins=config.num_bins, seed=config.seed,
+        )  # fmt: skip
+        label = f"tau={tau:g}"
         out[label] = {
-            **test,
-            "coverage_50": float(np.mean(cover50)),
-            "coverage_90": float(np.mean(cover90)),
-            "mean_p_below_when_below": float(pb[bt].mean()) if bt.any() else None,
-            "mean_p_below_when_above": float(pb[~bt].mean()) if (~bt).any() else None,
-            "brier_below": float(np.mean((pb - bt) ** 2)),
+            "uniformity": res["uniformity"],
+            "indicator_uniformity": res["indicator_uniformity"],
+            "coverage_50": res["coverage_50"],
+            "coverage_90": res["coverage_90"],
+            "by_side": res["by_side"],
+            "num_replicates": res["num_replicates"],
+            "num_skipped": res["num_skipped"],
         }
-        ax.bar(np.arange(config.num_bins), test["counts"], color="C0")
-        ax.axhline(len(pits) / config.num_bins, ls="--", c="k", lw=0.8)
-        ax.set(
-            title=f"{label}: p = {test['p_value']:.3g}",
-            xlabel="PIT rank bin",
-            ylabel="replicates",
-        )
+        for row, key, what in (
+            (0, "uniformity", "goal G"),
+            (1, "indicator_uniformity", "G < theta_min"),
+        ):
+            test = res[key]
+            ax = axes[row, col]
+            bins = np.arange(config.num_bins)
+            ax.bar(bins, test["counts"], width=0.8, color="C0", label="replicates per rank")
+            ax.axhline(
+                res["num_replicates"] / config.num_bins, ls="--", c="k", lw=0.8, label="uniform"
+            )
+            ax.set_xticks(bins, [str(b) for b in bins])
+            ax.set(
+                title=f"{label}, {what}: p = {test['p_value']:.3g}",
+                xlabel="rank of the truth (integer bin)",
+                ylabel="replicates",
+            )
+            ax.legend(fontsize=7)
     run.save_figure("sbc_rank_histograms.png", fig)
-    best = max(out, key=lambda key: out[key]["p_value"])
+    first = out[f"tau={config.taus[0]:g}"]
     return {
         "grid": goals.tolist(),
-        "num_replicates": len(tables),
-        "num_skipped": config.num_replicates - len(tables),
-        "auto_tempering_mean": float(np.mean(autos)) if autos else None,
+        "num_replicates": first["num_replicates"],
+        "num_skipped": first["num_skipped"],
         "test": "chi-square on PIT rank bins (level 0.01: a calibrated posterior fails 1%)",
+        "stated_model": "tau=1 (no tempering); other taus are a sensitivity analysis",
         "results": out,
-        "best_setting": best,
         "figure": "sbc_rank_histograms.png",
     }
 

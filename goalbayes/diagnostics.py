@@ -1,27 +1,48 @@
-"""The one place that builds arviz objects; exact grid LOO; model comparison; SBC tests.
+"""The one place that builds arviz objects; exact grid LOO; model comparison; SBC.
 
 * :func:`to_inference_data` -- ``az.from_dict`` with the groups posterior, prior,
-  log_likelihood (per observation), observed_data and constant_data. Grid and
-  importance posteriors are weighted atoms; arviz needs draws, so they are resampled
-  (seeded, i.i.d.) into ``num_chains x num_draws`` draws; the exact grid weights are kept in
-  ``constant_data`` (``grid_posterior``).
+  log_likelihood (per observation), observed_data, constant_data and, when the posterior
+  carries a predictive simulator, prior_predictive and posterior_predictive (so
+  ``az.plot_ppc`` and ``az.plot_loo_pit`` work). Grid and importance posteriors are
+  weighted atoms; arviz needs draws, so they are resampled (seeded, i.i.d.) into
+  ``num_chains x num_draws`` draws. For a grid posterior the exact weights, the atoms and
+  the per-atom x per-observation log-likelihood table are kept in ``constant_data`` (so
+  exact LOO can be recomputed from the saved file), and every latent also appears as the
+  integer grid index ``<name>_index``, which arviz plots as bars: r_hat and ess of
+  resampled grid atoms carry no information. Run settings go to ``attrs``.
 * :func:`exact_loo` -- leave-one-out on a grid posterior computed exactly,
-  ``log p(y_i | y_-i) = -log sum_g p(g | y) exp(-log p(y_i | g))`` (no PSIS), returned as
-  an ``arviz.ELPDData`` so :func:`compare` / ``az.compare`` accept it.
-* :func:`compare` -- ``az.compare`` over alternative models of the same observations.
-* :func:`sbc_uniformity` -- chi-square test of SBC ranks.
+  ``log p(y_i | y_-i) = -log sum_g p(g | y) exp(-log p(y_i | g, y_-i))`` (no PSIS), from a
+  posterior or a saved InferenceData, as an ``arviz.ELPDData``.
+* :func:`compare` -- ``az.compare`` over models of the *same* observations (refused
+  otherwise), exact LOO for grid posteriors, arviz' warnings shown.
+* :func:`sbc` -- simulation-based calibration through the inference itself; ranks of the
+  target and of the indicator ``target < bound``, coverage per side;
+  :func:`sbc_uniformity` -- chi-square test of ranks.
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from scipy import stats
+from scipy.special import logsumexp
 
-__all__ = ["compare", "exact_loo", "psis_loo", "sbc_uniformity", "to_inference_data"]
+__all__ = [
+    "compare",
+    "exact_loo",
+    "psis_loo",
+    "sbc",
+    "sbc_uniformity",
+    "to_inference_data",
+]
+
+GRID_NOTE = (
+    "grid posterior: draws are i.i.d. resamples of exact grid weights; r_hat and ess carry "
+    "no information; <name>_index is the grid index (discrete)"
+)
 
 
 def _az():
@@ -31,6 +52,21 @@ def _az():
     return az
 
 
+def _flat_settings(settings: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in settings.items():
+        if isinstance(v, Mapping):
+            for kk, vv in _flat_settings(v).items():
+                out[f"{k}_{kk}"] = vv
+        elif isinstance(v, (bool, np.bool_)):
+            out[k] = int(v)
+        elif isinstance(v, (int, float, str, np.integer, np.floating)):
+            out[k] = v.item() if isinstance(v, np.generic) else v
+        elif isinstance(v, (list, tuple)) and all(isinstance(x, str) for x in v):
+            out[k] = ", ".join(v)
+    return out
+
+
 def to_inference_data(
     posterior: Any,
     *,
@@ -38,97 +74,143 @@ def to_inference_data(
     num_chains: int = 4,
     seed: int = 0,
     observed: Mapping[str, np.ndarray] | None = None,
+    predictive: bool = True,
 ):
     """InferenceData of a :class:`~goalbayes.inference.GoalPosterior` via ``az.from_dict``.
 
     Args:
         posterior: The posterior (any engine).
         num_draws, num_chains: Draws per chain of the resampled posterior and prior.
-        seed: Seed of the resampling.
-        observed: Observed data (default: ``observation_counts`` from constant_data).
+        seed: Seed of the resampling and of the predictive simulations.
+        observed: Observed data (default: the posterior's ``observed``, else
+            ``observation_counts`` from constant_data).
+        predictive: Add prior/posterior predictive groups when the posterior has a
+            predictive simulator (one simulation per draw).
 
     Returns:
-        ``az.InferenceData`` with groups posterior, prior, log_likelihood (variable
-        ``"dof"``, dims ``(chain, draw, observation)``), observed_data, constant_data.
+        ``az.InferenceData``; the log-likelihood variable is named after the observed
+        site (``settings["observation_site"]``, default ``"y"``), dims ``(chain, draw,
+        observation)``.
     """
     az = _az()
     n = num_draws * num_chains
     idx = posterior.sample_indices(n, seed)
-    post = {k: v[idx].reshape(num_chains, num_draws) for k, v in posterior.values.items()}
-    ll = posterior.log_lik[idx].reshape(num_chains, num_draws, -1)
+    shape = (num_chains, num_draws)
+    post = {k: v[idx].reshape(shape) for k, v in posterior.values.items()}
+    ll = posterior.log_lik[idx].reshape(*shape, -1)
     rng = np.random.default_rng(seed + 1)
     pidx = rng.choice(len(posterior.prior_weights), size=n, p=posterior.prior_weights)
-    prior = {k: v[pidx].reshape(num_chains, num_draws) for k, v in posterior.prior_values.items()}
-    const = dict(posterior.constant_data)
+    prior = {k: v[pidx].reshape(shape) for k, v in posterior.prior_values.items()}
+    const = {k: np.asarray(v) for k, v in posterior.constant_data.items()}
     obs_counts = const.pop("observation_counts", None)
     if observed is None:
-        observed = {} if obs_counts is None else {"dof": np.asarray(obs_counts)}
-    const = {k: np.asarray(v) for k, v in const.items()}
+        observed = dict(getattr(posterior, "observed", {}) or {})
+        if not observed and obs_counts is not None:
+            observed = {"y": obs_counts}
+    site = posterior.settings.get("observation_site", "y")
+    attrs = {"engine": posterior.engine, "target": posterior.target}
+    attrs.update({f"setting_{k}": v for k, v in _flat_settings(posterior.settings).items()})
     if posterior.engine == "grid":
         const["grid_posterior"] = np.asarray(posterior.weights)
         const["grid_prior"] = np.asarray(posterior.prior_weights)
+        const["atom_log_lik"] = np.asarray(posterior.log_lik)
         for k, v in posterior.values.items():
             const[f"atoms_{k}"] = np.asarray(v)
-    for k, v in posterior.settings.items():
-        if isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool):
-            const[f"setting_{k}"] = np.asarray(float(v))
-        elif isinstance(v, Mapping):
-            for kk, vv in v.items():
-                if isinstance(vv, (int, float)) and not isinstance(vv, bool):
-                    const[f"setting_{k}_{kk}"] = np.asarray(float(vv))
-    dims: dict[str, list[str]] = {"dof": ["observation"]}
-    coords = {"observation": np.arange(ll.shape[-1])}
-    obs_dims = {}
+            grid = np.unique(v)
+            post[f"{k}_index"] = np.searchsorted(grid, post[k]).astype(np.int64)
+            prior[f"{k}_index"] = np.searchsorted(grid, prior[k]).astype(np.int64)
+        attrs["discrete_latents"] = ", ".join(posterior.values)
+        attrs["note"] = GRID_NOTE
+    groups: dict[str, Any] = {}
+    if predictive and getattr(posterior, "predictive", None) is not None:
+        draws = {k: v[idx] for k, v in posterior.values.items()}
+        pdraws = {k: v[pidx] for k, v in posterior.prior_values.items()}
+        for group, d, s in (
+            ("posterior_predictive", draws, seed),
+            ("prior_predictive", pdraws, seed + 1),
+        ):
+            sim = posterior.predictive(d, s)
+            groups[group] = {
+                k: np.asarray(v).reshape(*shape, *np.shape(v)[1:]) for k, v in sim.items()
+            }
+    n_obs = ll.shape[-1]
+    coords = {"observation": np.arange(n_obs)}
+    dims: dict[str, list[str]] = {site: ["observation"]}
     for k, v in observed.items():
-        obs_dims[k] = ["observation", "symbol_from", "symbol_to"][: np.ndim(v)]
-    const_dims = {}
+        nd = np.ndim(v)
+        if nd and np.shape(v)[0] == n_obs:
+            dims[k] = ["observation", "symbol_from", "symbol_to"][:nd]
+        elif nd:
+            dims[k] = [f"{k}_dim_{i}" for i in range(nd)]
     for k in const:
         if k.startswith(("grid_posterior", "grid_prior", "atoms_")):
-            const_dims[k] = ["atom"]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        idata = az.from_dict(
-            posterior=post,
-            prior=prior,
-            log_likelihood={"dof": ll},
-            observed_data=dict(observed),
-            constant_data=const,
-            coords=coords,
-            dims={**dims, **obs_dims, **const_dims},
-            attrs={"engine": posterior.engine, "target": posterior.target},
-        )
-    return idata
+            dims[k] = ["atom"]
+        elif k == "atom_log_lik":
+            dims[k] = ["atom", "observation"]
+    return az.from_dict(
+        posterior=post,
+        prior=prior,
+        log_likelihood={site: ll},
+        observed_data=dict(observed),
+        constant_data=const,
+        coords=coords,
+        dims=dims,
+        attrs=attrs,
+        **groups,
+    )
 
 
 def psis_loo(idata: Any):
-    """``az.loo(idata, pointwise=True)`` (PSIS)."""
-    az = _az()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return az.loo(idata, pointwise=True)
+    """``az.loo(idata, pointwise=True)`` (PSIS); arviz' warnings are shown."""
+    return _az().loo(idata, pointwise=True)
+
+
+def _grid_parts(model: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(weights (S,), log_lik (S, n_obs))`` of a grid posterior or a saved grid idata."""
+    if getattr(model, "engine", None) == "grid" and hasattr(model, "log_lik"):
+        return np.asarray(model.weights), np.asarray(model.log_lik)
+    const = getattr(model, "constant_data", None)
+    if const is not None and hasattr(const, "data_vars"):
+        if "atom_log_lik" in const and "grid_posterior" in const:
+            return const["grid_posterior"].values, const["atom_log_lik"].values
+    return None
 
 
 def exact_loo(posterior: Any, idata: Any | None = None):
     """Exact leave-one-out of a grid posterior, as an ``arviz.ELPDData``.
 
-    ``elpd_i = -logsumexp_g(log p(g | y) - ll_i(g))``; ``p_loo = lppd - elpd``; the
-    standard error is ``sqrt(n) sd(elpd_i)``. Pareto k are reported as 0 (no smoothing).
+    ``elpd_i = -logsumexp_g(log p(g | y) - ll_i(g))`` where ``ll_i(g)`` is the atom's
+    log-likelihood of observation ``i`` given the others (for conditionally independent
+    observations simply ``log p(y_i | g)``); ``p_loo = lppd - elpd``; the standard error is
+    ``sqrt(n) sd(elpd_i)``; Pareto k are 0 (no smoothing).
 
     Args:
-        posterior: A grid posterior (``engine == "grid"``).
-        idata: Its InferenceData (built if omitted), used for the ELPDData's layout.
+        posterior: A grid posterior, or an InferenceData saved from one (it holds
+            ``constant_data.atom_log_lik`` and ``grid_posterior``).
+        idata: Its InferenceData, used for the ELPDData's layout (built if omitted).
 
     Raises:
-        ValueError: if the posterior is not a grid posterior.
+        ValueError: if the input is not (from) a grid posterior.
     """
-    from scipy.special import logsumexp
-
-    if posterior.engine != "grid":
-        raise ValueError("exact LOO needs a grid posterior (engine='grid')")
-    idata = to_inference_data(posterior) if idata is None else idata
-    ref = psis_loo(idata)
-    logw = np.log(np.maximum(posterior.weights, 1e-300))[:, None]
-    ll = posterior.log_lik
+    parts = _grid_parts(posterior)
+    if parts is None:
+        raise ValueError(
+            "exact LOO needs a grid posterior (engine='grid') or an InferenceData saved from "
+            "one (constant_data.atom_log_lik)"
+        )
+    az = _az()
+    if idata is None:
+        idata = (
+            posterior
+            if hasattr(posterior, "posterior")
+            else to_inference_data(posterior, predictive=False)
+        )
+    with warnings.catch_warnings():
+        # only the layout of this object is used; its PSIS values are replaced below
+        warnings.simplefilter("ignore", UserWarning)
+        ref = az.loo(idata, pointwise=True)
+    w, ll = parts
+    logw = np.log(np.maximum(w, 1e-300))[:, None]
     elpd_i = -logsumexp(logw - ll, axis=0)
     lppd_i = logsumexp(logw + ll, axis=0)
     n = ll.shape[1]
@@ -142,32 +224,176 @@ def exact_loo(posterior: Any, idata: Any | None = None):
     return out
 
 
+def _observed(model: Any) -> dict[str, np.ndarray] | None:
+    obs = getattr(model, "observed", None)
+    if isinstance(obs, Mapping) and obs:
+        return {k: np.asarray(v) for k, v in obs.items()}
+    if hasattr(model, "observed_data"):
+        return {k: model.observed_data[k].values for k in model.observed_data.data_vars}
+    const = getattr(model, "constant_data", None)
+    if isinstance(const, Mapping) and "observation_counts" in const:
+        return {"y": np.asarray(const["observation_counts"])}
+    return None
+
+
+def _check_same_data(models: Mapping[str, Any]) -> None:
+    ref_name, ref = None, None
+    for name, m in models.items():
+        obs = _observed(m)
+        if obs is None:
+            continue
+        if ref is None:
+            ref_name, ref = name, obs
+            continue
+        for k in sorted(set(ref) | set(obs)):
+            if k not in ref or k not in obs:
+                raise ValueError(
+                    f"models observe different data: {k!r} is observed by only one of "
+                    f"{ref_name!r} and {name!r}"
+                )
+            a, b = ref[k], obs[k]
+            if a.shape != b.shape:
+                raise ValueError(
+                    f"models observe different data: {k!r} has shape {a.shape} in "
+                    f"{ref_name!r} but {b.shape} in {name!r}"
+                )
+            if not np.array_equal(a, b):
+                raise ValueError(
+                    f"models observe different data: {k!r} differs between {ref_name!r} and "
+                    f"{name!r} ({int(np.sum(a != b))} of {a.size} values)"
+                )
+
+
 def compare(models: Mapping[str, Any], *, exact: bool = True):
     """``az.compare`` of alternative models of the same observations.
 
     Args:
-        models: ``name -> GoalPosterior`` (or InferenceData / ELPDData).
-        exact: Use :func:`exact_loo` for grid posteriors (PSIS-LOO otherwise).
+        models: ``name -> GoalPosterior``, an InferenceData (a saved ``posterior.nc``) or an
+            ``ELPDData``.
+        exact: Use :func:`exact_loo` for grid posteriors and saved grid InferenceData
+            (PSIS-LOO otherwise, with arviz' warnings shown).
 
     Returns:
         The ``az.compare`` DataFrame (ranked by elpd_loo).
+
+    Raises:
+        ValueError: with one line naming the difference, when the models' observed data
+            differ (names, shapes or values), or their numbers of observations do.
     """
     az = _az()
+    _check_same_data(models)
     elpds = {}
     for name, m in models.items():
+        grid = _grid_parts(m) is not None
         if hasattr(m, "engine"):
-            idata = m.to_inference_data()
-            elpds[name] = exact_loo(m, idata) if exact and m.engine == "grid" else psis_loo(idata)
+            idata = m.to_inference_data(predictive=False)
+            elpds[name] = exact_loo(m, idata) if exact and grid else psis_loo(idata)
         elif hasattr(m, "posterior"):
-            elpds[name] = psis_loo(m)
+            elpds[name] = exact_loo(m) if exact and grid else psis_loo(m)
         else:
             elpds[name] = m
     n_obs = {len(np.asarray(e["loo_i"])) for e in elpds.values()}
     if len(n_obs) > 1:
         raise ValueError(f"models must score the same observations, got counts {sorted(n_obs)}")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return az.compare(elpds, ic="loo")
+    return az.compare(elpds, ic="loo")
+
+
+# --------------------------------------------------------------------------- SBC
+def _pit(posterior: Any, truth: float, u: float, name: str | None) -> float:
+    """Randomised PIT ``P(x < truth) + u P(x = truth)`` (uniform if calibrated)."""
+    below = posterior.prob_below(truth - 1e-9, name)
+    at = posterior.cdf(truth + 1e-9, name) - below
+    return float(below + u * at)
+
+
+def sbc(
+    simulate: Callable[[float, int], Any],
+    infer: Callable[[Any, int], Any],
+    truths: Sequence[float],
+    *,
+    bound: float | None = None,
+    num_bins: int = 10,
+    seed: int = 0,
+    target: str | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Simulation-based calibration through the inference itself (e.g. ``infer_goal``).
+
+    Replicate ``r`` simulates a demonstration from ``truths[r]`` (drawn from the prior by
+    the caller), runs ``infer`` on it and records the randomised PIT of the truth; a
+    replicate whose simulation or inference raises ``ValueError`` is skipped and counted.
+
+    Args:
+        simulate: ``(truth, r) -> demonstration``.
+        infer: ``(demonstration, r) -> GoalPosterior``.
+        truths: ``(R,)`` true values of the target, drawn from its prior.
+        bound: If given, also the PIT of the indicator ``target < bound`` (for the goal:
+            theta_min), and coverage reported separately for truths below and above it.
+        num_bins: Rank bins of the chi-square tests.
+        seed: Seed of the PIT randomisation.
+        target: The latent (default: each posterior's target).
+        progress: Show a tqdm progress bar.
+
+    Returns:
+        ``{"num_replicates", "num_skipped", "pit", "ranks", "uniformity", "coverage_50",
+        "coverage_90", "truths", ["indicator_pit", "indicator_ranks",
+        "indicator_uniformity", "p_below", "by_side"]}``; ``by_side`` maps ``"below"`` /
+        ``"above"`` to their replicate counts and 50 % / 90 % coverage.
+    """
+    from tqdm.auto import tqdm
+
+    rng = np.random.default_rng(seed)
+    kept, pits, ipits, p_below, skipped = [], [], [], [], 0
+    for r, truth in enumerate(tqdm(list(truths), desc="SBC", disable=not progress)):
+        u = float(rng.uniform())
+        try:
+            post = infer(simulate(float(truth), r), r)
+        except ValueError:
+            skipped += 1
+            continue
+        kept.append(float(truth))
+        pits.append(_pit(post, float(truth), u, target))
+        if bound is not None:
+            pb = post.prob_below(bound - 1e-9, target)
+            p_below.append(pb)
+            inside = float(truth) < bound - 1e-9
+            # indicator I = 1{x < bound}: P(I < i) + u P(I = i) with i the true indicator
+            ipits.append((1.0 - pb) + u * pb if inside else u * (1.0 - pb))
+    pit = np.asarray(pits)
+    ranks = np.minimum((pit * num_bins).astype(int), num_bins - 1)
+    truths_kept = np.asarray(kept)
+
+    def coverage(mask: np.ndarray) -> dict[str, Any]:
+        p = pit[mask]
+        return {
+            "n": int(mask.sum()),
+            "coverage_50": float(np.mean((p >= 0.25) & (p <= 0.75))) if p.size else None,
+            "coverage_90": float(np.mean((p >= 0.05) & (p <= 0.95))) if p.size else None,
+        }
+
+    every = coverage(np.ones(len(pit), dtype=bool))
+    out: dict[str, Any] = {
+        "num_replicates": len(pit),
+        "num_skipped": skipped,
+        "truths": truths_kept.tolist(),
+        "pit": pit.tolist(),
+        "ranks": ranks.tolist(),
+        "uniformity": sbc_uniformity(ranks, num_bins, num_bins) if len(pit) else None,
+        "coverage_50": every["coverage_50"],
+        "coverage_90": every["coverage_90"],
+    }
+    if bound is not None:
+        ipit = np.asarray(ipits)
+        iranks = np.minimum((ipit * num_bins).astype(int), num_bins - 1)
+        below = truths_kept < bound - 1e-9
+        out.update(
+            indicator_pit=ipit.tolist(),
+            indicator_ranks=iranks.tolist(),
+            indicator_uniformity=sbc_uniformity(iranks, num_bins, num_bins) if len(ipit) else None,
+            p_below=p_below,
+            by_side={"below": coverage(below), "above": coverage(~below)},
+        )
+    return out
 
 
 def sbc_uniformity(

@@ -87,3 +87,23 @@ def test_importance_and_svi_on_conjugate_model():
 def test_grid_engine_rejects_continuous_latents():
     with pytest.raises(ValueError, match="enumerable"):
         enumerate_posterior(normal_model, Y)
+
+
+def test_sampling_engines_refuse_empty_runs_and_keep_param_store():
+    with pytest.raises(ValueError, match="num_samples"):
+        importance_posterior(normal_model, Y, num_samples=0)
+    with pytest.raises(ValueError, match="num_steps"):
+        svi_posterior(normal_model, Y, num_steps=0)
+    pyro.clear_param_store()
+    pyro.param("mine", torch.tensor(1.5))
+    post = svi_posterior(normal_model, Y, num_steps=5, num_samples=10)
+    assert np.isfinite(post.log_evidence)
+    assert list(pyro.get_param_store().keys()) == ["mine"]
+    pyro.clear_param_store()
+
+
+def test_target_defaults_to_the_models_first_latent():
+    post = enumerate_posterior(discrete_model, Y)
+    assert post.target == "mu"
+    imp = importance_posterior(normal_model, Y, num_samples=50)
+    assert imp.target == "mu"

@@ -40,3 +40,61 @@ def test_weighted_hdi_continuous():
     x = rng.normal(size=20000)
     lo, hi = weighted_hdi(x, np.ones_like(x), 0.9)
     assert lo == pytest.approx(-1.645, abs=0.06) and hi == pytest.approx(1.645, abs=0.06)
+
+
+def _grid_post():
+    return GoalPosterior(
+        values={"G": np.array([0.0, 0.1, 0.2, 0.3])},
+        weights=np.array([1.0, 2.0, 3.0, 4.0]),  # normalised on construction
+        log_lik=np.zeros((4, 2)),
+        prior_values={"G": np.array([0.0, 0.1, 0.2, 0.3])},
+        prior_weights=np.full(4, 0.25),
+        engine="grid",
+        infeasible=lambda v: v["G"] < 0.15,
+    )
+
+
+def test_pmf_log_prob_map_and_infeasible():
+    post = _grid_post()
+    assert post.pmf(0.2) == pytest.approx(0.3)
+    np.testing.assert_allclose(post.pmf(np.array([0.1, 0.15])), [0.2, 0.0])
+    assert post.log_prob(0.3) == pytest.approx(np.log(0.4))
+    assert post.log_prob(0.15) == -np.inf
+    assert post.map() == 0.3
+    assert post.prob_infeasible() == pytest.approx(0.3)
+    assert post.target == "G"  # the first latent when none is named
+    assert post.summary().attrs["effective_grid_points"] == pytest.approx(1 / 0.3)
+    draws = GoalPosterior(
+        values={"G": np.random.default_rng(0).normal(0.5, 0.1, 4000)},
+        weights=np.ones(4000),
+        log_lik=np.zeros((4000, 1)),
+        prior_values={"G": np.zeros(4)},
+        prior_weights=np.ones(4),
+        engine="svi",
+    )
+    assert draws.map() == pytest.approx(0.5, abs=0.03)
+    with pytest.raises(ValueError, match="grid"):
+        draws.pmf(0.5)
+    with pytest.raises(ValueError, match="infeasible region"):
+        draws.prob_infeasible()
+
+
+@pytest.mark.parametrize(
+    "weights, match",
+    [
+        (np.array([np.nan, 1.0, 1.0, 1.0]), "NaN"),
+        (np.zeros(4), "all zero"),
+        (np.array([1.0, -1.0, 1.0, 1.0]), "non-negative"),
+        (np.ones(3), "3 weights"),
+    ],
+)
+def test_refuses_bad_weights(weights, match):
+    with pytest.raises(ValueError, match=match):
+        GoalPosterior(
+            values={"G": np.arange(4.0)},
+            weights=weights,
+            log_lik=np.zeros((len(weights), 2)),
+            prior_values={"G": np.arange(4.0)},
+            prior_weights=np.ones(4),
+            engine="grid",
+        )

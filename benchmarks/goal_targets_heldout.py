@@ -1,0 +1,154 @@
+"""Held-out targets of the goal model (issue 12): pass rates with 90 % intervals, stability.
+
+Demonstrations (60 s, first 10 s dropped, noise 1.0, the default body) with seeds
+10000-10019 -- never used to choose a setting (settings were fixed earlier on seeds
+100-109; the model's development checks used seeds 1000-1002 only) -- at theta_min = pi/8
+and pi/6, goal-failed (G = 0) and goal-achieved (G = theta_min), each inferred with the
+default :func:`~goalbayes.models.goal.infer_goal` (grid engine, 8 candidates x 60 s per
+grid point, candidate seed ``demo seed + 500000``). Targets: goal-failed P(G < theta_min)
+>= 0.95 and goal-achieved <= 0.2, each on >= 95 % of the seeds; pass rates are given with
+a 90 % Clopper-Pearson interval. Stability: the same demonstration with a second candidate
+seed (``demo seed + 600000``), total variation between the two grid posteriors (target
+<= 0.05). Timing: ``infer_goal`` on the default demonstration of ``goal_posterior``.
+
+Run: ``python -m benchmarks.goal_targets_heldout [--seeds N] [--out FILE.json]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections.abc import Iterable
+
+import numpy as np
+from scipy import stats
+
+from goalbayes.models.goal import infer_goal
+from goalbayes.sim import EnergyController, Pendulum, simulate
+
+CANDIDATE_OFFSET = 500000
+STABILITY_OFFSET = 600000
+
+
+def clopper_pearson(k: int, n: int, level: float = 0.90) -> tuple[float, float]:
+    """Exact binomial interval of ``k / n`` with coverage ``level``."""
+    a = (1 - level) / 2
+    lo = 0.0 if k == 0 else float(stats.beta.ppf(a, k, n - k + 1))
+    hi = 1.0 if k == n else float(stats.beta.ppf(1 - a, k + 1, n - k))
+    return lo, hi
+
+
+def demonstration(goal: float, theta_min: float, seed: int):
+    body = Pendulum(theta_min=theta_min, noise_std=1.0)
+    return simulate(body, EnergyController(goal), duration=60.0, seed=seed, backend="numba").drop(
+        10.0
+    )
+
+
+def run(
+    seeds: Iterable[int] = range(10000, 10020),
+    theta_mins: Iterable[float] = (math.pi / 8, math.pi / 6),
+    stability: bool = True,
+    stability_seeds: int = 10,
+) -> dict:
+    """Measure the targets; returns ``{"theta_min=...": {...}, "timing": {...}}``."""
+    seeds = list(seeds)
+    out: dict = {
+        "seeds": [seeds[0], seeds[-1]],
+        "candidate_seed": f"demo seed + {CANDIDATE_OFFSET}",
+    }
+    for tm in theta_mins:
+        block: dict = {}
+        for kind, goal, op, thr in (
+            ("goal_failed", 0.0, np.greater_equal, 0.95),
+            ("goal_achieved", tm, np.less_equal, 0.2),
+        ):
+            ps, tvs, secs = [], [], []
+            for i, s in enumerate(seeds):
+                demo = demonstration(goal, tm, s)
+                t0 = time.perf_counter()
+                post = infer_goal(demo, seed=s + CANDIDATE_OFFSET)
+                secs.append(time.perf_counter() - t0)
+                ps.append(post.prob_infeasible())
+                if stability and i < stability_seeds:
+                    other = infer_goal(demo, seed=s + STABILITY_OFFSET)
+                    tvs.append(0.5 * float(np.abs(post.weights - other.weights).sum()))
+                print(
+                    f"tm={tm:.4f} {kind} seed={s} P={ps[-1]:.4f}"
+                    + (
+                        f" TV={tvs[-1]:.3f}"
+                        if len(tvs) == i + 1 and stability and i < stability_seeds
+                        else ""
+                    ),
+                    flush=True,
+                )
+            ps_a = np.asarray(ps)
+            k = int(np.sum(op(ps_a, thr)))
+            block[kind] = {
+                "p_below": [round(float(p), 5) for p in ps],
+                "target": f"{'>=' if thr > 0.5 else '<='} {thr}",
+                "passed": k,
+                "n": len(ps),
+                "pass_rate": k / len(ps),
+                "pass_rate_90ci": clopper_pearson(k, len(ps)),
+                "tv_two_candidate_seeds": tvs,
+                "tv_max": max(tvs) if tvs else None,
+                "tv_median": float(np.median(tvs)) if tvs else None,
+                "seconds_median": float(np.median(secs)),
+            }
+        out[f"theta_min={tm:.4f}"] = block
+    return out
+
+
+def timing(repeats: int = 3) -> dict:
+    """Absolute time of the default demonstration, and its ratio to one candidate batch."""
+    from goalbayes.symbols.likelihood import simulate_candidates
+    from goalbayes.workflow import child_seed
+
+    body = Pendulum(theta_min=math.pi / 8, noise_std=1.0)
+    demo = simulate(
+        body, EnergyController(0.0), duration=60.0, seed=child_seed(1, "demo"), backend="numba"
+    ).drop(10.0)
+    infer_goal(demo, seed=child_seed(1, "candidates"))  # warm numba and imports
+    best = min(
+        _timed(lambda: infer_goal(demo, seed=child_seed(1, "candidates"))) for _ in range(repeats)
+    )
+    goals = np.round(np.arange(19) * 0.05, 10)
+    sim = min(
+        _timed(lambda: simulate_candidates(body, goals, num_trials=8, seed=0, duration=60.0))
+        for _ in range(repeats)
+    )
+    return {"infer_goal_seconds": best, "candidate_simulation_seconds": sim, "ratio": best / sim}
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--stability-seeds", type=int, default=10)
+    parser.add_argument("--out", default=None)
+    parser.add_argument("--no-timing", action="store_true")
+    args = parser.parse_args(argv)
+    result = run(range(10000, 10000 + args.seeds), stability_seeds=args.stability_seeds)
+    if args.out:  # the targets first: timing is the last, separate step
+        with open(args.out, "w") as fh:
+            fh.write(json.dumps(result, indent=1) + "\n")
+    if not args.no_timing:
+        result["timing"] = timing()
+    text = json.dumps(result, indent=1)
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write(text + "\n")
+    print(text)
+    return result
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,506 @@
+"""The observation model of the goal models, and its cache of simulator output.
+
+Observations (docs/science.md §4.2-4.3). The demonstration is cut into its complete swings
+(bottom passage to bottom passage); swing ``n`` is observed through its ``M x M`` transition
+counts ``H_n`` between the symbols of the Weibull-gamma mixture fitted on the demonstration.
+Row ``i`` of ``H_n`` (the transitions out of symbol ``i``) has the total ``n_ni``.
+
+Likelihood (the stated model). Given the imitator's goal ``G`` (and body), the
+demonstration is one realisation of the imitator's chain ``P(G)``, whose rows are known only
+through ``num_trials`` mental simulations (common random numbers over the grid):
+
+    P_i(G) ~ Dirichlet(alpha + C_i(G) / V(G))      (the Monte-Carlo uncertainty of row i)
+    H_n[i, :] | P ~ Multinomial(n_ni, P_i)          (every swing, given the chain)
+
+``C(G)`` are the candidates' pooled counts, pooled also over neighbouring goals on the same
+side of the barrier with a Gaussian kernel of sd ``goal_bandwidth`` (0.2 rad by default): a
+local-likelihood surrogate of the chain as a smooth function of G (without it, the
+Monte-Carlo noise of each grid point's own candidates, not the demonstration, shaped the
+posterior within a side; :func:`smooth_over_goals`). ``alpha`` is the Dirichlet
+pseudocount; ``V(G) >= 1`` the between-trial variance inflation of the candidates' row
+proportions (serial dependence: a trial's counts are a sum of dependent transitions, so
+``C / V`` is their effective size; :func:`variance_inflation`). The row totals ``n_ni`` are
+conditioned on. Integrating ``P`` out, the swings form a Polya urn: swing ``n`` is
+Dirichlet-multinomial with concentration ``a + sum_{m<n} H_m`` (``a = alpha + C / V``), and
+these sequential terms multiply to the exact joint; the leave-one-out terms ``p(H_n | G,
+H_-n)`` (concentration ``a + sum_{m!=n} H_m``) are what exact LOO uses
+(:attr:`LikelihoodTable.log_lik`). Within a swing, transitions are first-order Markov given
+``P``; the swings share the one uncertain chain, so the evidence of many swings does not
+pile up beyond what the candidates can support.
+
+No exponent is tuned: ``tempering`` stays 1 unless a caller asks for another value (for a
+sensitivity curve); how much the model down-weights the evidence against the plug-in
+multinomial is reported as ``implied_tempering`` (the transition-weighted mean of
+``(A_i + 1) / (n_i + A_i)``, ``A_i`` a row's total concentration, ``n_i`` the demonstration's
+transitions out of symbol ``i``: the multinomial-to-Dirichlet-multinomial variance ratio).
+
+The table (:class:`LikelihoodTable`) caches the simulator output of one batched call of
+:func:`~goalbayes.symbols.likelihood.simulate_candidates`: the concentrations on the grid
+and the per-swing log-likelihoods (the model's, for LOO); the Pyro programs in
+:mod:`goalbayes.models.goal` enter the concentrations through an observed site.
+
+Pure: no I/O.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.special import gammaln
+
+from goalbayes.features import bottom_passages
+from goalbayes.models.interpolation import multilinear
+from goalbayes.models.kinematic import KinematicTable, kinematic_table
+from goalbayes.models.transition_rows import TransitionRows
+from goalbayes.sim import Pendulum, Trajectory, one_trial
+from goalbayes.symbols.likelihood import DoFLikelihood, simulate_candidates
+from goalbayes.symbols.transitions import conditional_probabilities, transition_counts
+
+__all__ = [
+    "BODY_AXES",
+    "LikelihoodTable",
+    "TransitionRows",
+    "build_likelihood_table",
+    "default_goal_grid",
+    "grid_sites",
+    "observe_transitions",
+    "sequential_counts",
+    "swing_observations",
+    "variance_inflation",
+]
+
+DTYPE = torch.float64
+DEFAULT_GOAL_MAX = 0.9
+DEFAULT_GOAL_STEP = 0.05
+BODY_AXES = ("theta_min", "mass", "length")
+_BODY_KEYS = ("mass", "length", "gravity", "theta_min", "noise_std")
+
+
+def default_goal_grid() -> np.ndarray:
+    """``0, 0.05, ..., 0.9`` (the paper's grid of goals)."""
+    n = int(round(DEFAULT_GOAL_MAX / DEFAULT_GOAL_STEP)) + 1
+    return np.round(np.arange(n) * DEFAULT_GOAL_STEP, 10)
+
+
+# --------------------------------------------------------------------------- program pieces
+def grid_sites(table: LikelihoodTable, priors: Mapping[str, torch.Tensor]) -> tuple:
+    """One enumerated ``Categorical`` site per axis (``infer`` carries the grid values).
+
+    Returns:
+        The index tensors, in axis order (for ``Vindex``).
+    """
+    import pyro
+    import pyro.distributions as dist
+
+    return tuple(
+        pyro.sample(
+            name,
+            dist.Categorical(priors[name]),
+            infer={"enumerate": "parallel", "values": torch.as_tensor(grid, dtype=DTYPE)},
+        )
+        for name, grid in table.axes.items()
+    )
+
+
+def observe_transitions(table: LikelihoodTable, concentration: torch.Tensor, extra=None) -> None:
+    """The swing plate with the observed site ``"transitions"`` (Polya-urn order).
+
+    Args:
+        table: The likelihood table (observed counts, tempering).
+        concentration: ``(..., M, M)``, the plate's slot (size 1) in its batch shape when
+            enumerated; swing ``n`` adds the counts of the swings before it.
+        extra: Optional callable adding further observed sites of the same swings inside
+            the plate (the composite model's turning points).
+    """
+    import pyro
+    from pyro import poutine
+
+    obs = torch.as_tensor(table.observation_counts, dtype=DTYPE)
+    before = torch.as_tensor(sequential_counts(table.observation_counts), dtype=DTYPE)
+    with pyro.plate("observations", table.n_obs), poutine.scale(scale=table.tempering):
+        pyro.sample("transitions", TransitionRows(concentration + before, obs.sum(-1)), obs=obs)
+        if extra is not None:
+            extra()
+
+
+# --------------------------------------------------------------------------- observations
+def _swing_segments(symbols: np.ndarray, theta: np.ndarray) -> list[np.ndarray]:
+    edges = bottom_passages(theta)
+    edges = edges[(edges > 0) & (edges < len(symbols))]
+    return [s for s in np.split(symbols, edges)[1:-1] if len(s) >= 2]
+
+
+def swing_observations(
+    likelihood: DoFLikelihood, demonstration: Trajectory | np.ndarray
+) -> np.ndarray:
+    """Transition counts of each complete swing of the demonstration.
+
+    Args:
+        likelihood: Fitted on the demonstration (one movement).
+        demonstration: The same demonstration: a one-trial Trajectory or the ``(T,)``
+            unwrapped angle series.
+
+    Returns:
+        ``(n_swings, M, M)`` int counts; symbol ``i`` belongs to sample ``i`` (the start
+        of its embedding window); the partial first and last swings are dropped.
+
+    Raises:
+        ValueError: if the demonstration has fewer than two complete swings.
+    """
+    if isinstance(demonstration, Trajectory):
+        theta = one_trial(demonstration, what="demonstration").theta.reshape(-1).numpy()
+    else:
+        theta = np.asarray(demonstration, dtype=np.float64).reshape(-1)
+    segments = _swing_segments(likelihood.demo_symbols[0], theta)
+    if len(segments) < 2:
+        raise ValueError(
+            f"the demonstration has {len(segments)} complete swing(s); at least 2 are needed"
+        )
+    return np.stack([transition_counts(s, likelihood.n_symbols) for s in segments])
+
+
+def variance_inflation(trial_counts: np.ndarray, pseudocount: float) -> np.ndarray:
+    """Between-trial variance inflation of the row proportions over the multinomial one.
+
+    Method of moments for a Dirichlet-multinomial: for trial ``t`` and row ``i`` with
+    ``n_ti`` transitions, Pearson's ``X2_ti = sum_j (c_tij - n_ti p_ij)^2 / (n_ti p_ij)`` has
+    expectation ``(M - 1) V`` (``V`` = 1 for a multinomial); ``p`` is the pooled, smoothed
+    row, so the sum is scaled by ``T / (T - 1)``.
+
+    Args:
+        trial_counts: ``(*grid, T, M, M)`` counts of each candidate trial.
+        pseudocount: Dirichlet pseudocount of the pooled rows.
+
+    Returns:
+        ``(*grid,)`` inflation factors ``V >= 1`` (1 when ``T < 2``: nothing to estimate).
+    """
+    c = np.asarray(trial_counts, dtype=np.float64)
+    t, m = c.shape[-3], c.shape[-1]
+    if t < 2 or m < 2:
+        return np.ones(c.shape[:-3])
+    p = conditional_probabilities(c.sum(-3), pseudocount)[..., None, :, :]
+    n = c.sum(-1, keepdims=True)
+    expected = n * p
+    x2 = ((c - expected) ** 2 / np.maximum(expected, 1e-300)).sum(-1)  # (*grid, T, M)
+    rows = (n[..., 0] > 0).sum((-1, -2))
+    v = x2.sum((-1, -2)) / np.maximum((m - 1) * rows, 1) * t / (t - 1)
+    return np.maximum(v, 1.0)
+
+
+def _concentration(trial_counts: np.ndarray, pseudocount: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(*grid, M, M)`` effective counts ``C / V`` of the chain and ``(*grid,)`` ``V``."""
+    v = variance_inflation(trial_counts, pseudocount)
+    return trial_counts.sum(-3) / v[..., None, None], v
+
+
+def smooth_over_goals(
+    counts: np.ndarray, goals: np.ndarray, barrier: np.ndarray, bandwidth: float
+) -> np.ndarray:
+    """Counts pooled over neighbouring goals: a Gaussian kernel along the G axis (axis 0).
+
+    A local-likelihood surrogate of the chain as a smooth function of G within each side of
+    the barrier (never pooled across it, where the movement changes qualitatively).
+
+    Args:
+        counts: ``(n_G, ..., M, M)`` effective counts.
+        goals: ``(n_G,)`` grid of G.
+        barrier: ``(...)`` theta_min of every other grid axis point (broadcast).
+        bandwidth: Kernel sd in radians; 0 returns the counts unchanged.
+    """
+    if bandwidth <= 0:
+        return counts
+    g = np.asarray(goals, dtype=np.float64)
+    extra = counts.ndim - 3
+    b = np.broadcast_to(np.asarray(barrier, dtype=np.float64), counts.shape[1 : 1 + extra])
+    side = g.reshape((-1,) + (1,) * extra) < b[None]  # (n_G, ...)
+    k = np.exp(-0.5 * ((g[:, None] - g[None, :]) / bandwidth) ** 2)  # (n_G, n_G)
+    same = side[:, None] == side[None, :]  # (n_G, n_G, ...)
+    w = k.reshape(k.shape + (1,) * extra) * same
+    w = w / w.sum(1, keepdims=True)
+    return np.einsum("ij...,j...mn->i...mn", w, counts)
+
+
+def sequential_counts(obs: np.ndarray) -> np.ndarray:
+    """``(n_obs, M, M)``: ``sum_{m < n} H_m``, the Polya-urn update before swing ``n``."""
+    return np.concatenate([np.zeros_like(obs[:1]), np.cumsum(obs, 0)[:-1]]).astype(np.float64)
+
+
+def dm_log_lik(concentration: np.ndarray, obs: np.ndarray) -> np.ndarray:
+    """Leave-one-swing-out log-likelihoods ``log p(H_n | G, H_-n)``, ``(*grid, n_obs)``.
+
+    Under the shared-chain model swing ``n`` given the others is Dirichlet-multinomial with
+    concentration ``a + sum_{m != n} H_m``; these are the terms exact LOO needs.
+    """
+    x = obs.astype(np.float64)
+    a = concentration[..., None, :, :] + (x.sum(0) - x)
+    n, a0 = x.sum(-1), a.sum(-1)
+    row = (
+        gammaln(a0)
+        - gammaln(n + a0)
+        + (gammaln(x + a) - gammaln(a)).sum(-1)
+        + gammaln(n + 1)
+        - gammaln(x + 1).sum(-1)
+    )
+    return row.sum(-1)
+
+
+# --------------------------------------------------------------------------- table
+@dataclass
+class LikelihoodTable:
+    """The goal model's likelihood on a parameter grid (a cache of simulator output).
+
+    Attributes:
+        axes: Ordered ``name -> (n_a,)`` grid values (``"G"`` first, then body axes).
+        concentration: ``(*[n_a for each axis], M, M)`` Dirichlet concentrations
+            ``alpha + C / V`` of the imitator's chain at every grid point.
+        log_lik: ``(*grid, n_obs)`` leave-one-swing-out log-likelihoods
+            ``log p(H_n | G, H_-n)`` (for exact LOO).
+        observation_counts: ``(n_obs, M, M)`` the observed swings' counts.
+        tempering: Exponent on the likelihood; 1 (none) unless a caller sets it for a
+            sensitivity analysis.
+        info: Settings (body, seeds, lags, inflation, implied tempering) of the run.
+        kinematic: The turning points of the same swings and candidates
+            (:class:`~goalbayes.models.kinematic.KinematicTable`).
+    """
+
+    axes: dict[str, np.ndarray]
+    concentration: np.ndarray
+    log_lik: np.ndarray
+    observation_counts: np.ndarray
+    tempering: float = 1.0
+    info: dict[str, Any] = field(default_factory=dict)
+    kinematic: KinematicTable | None = None
+
+    @property
+    def n_obs(self) -> int:
+        return int(self.log_lik.shape[-1])
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(v) for v in self.axes.values())
+
+    def tempered(self) -> np.ndarray:
+        """``tempering * log_lik``, the per-swing terms the models enter."""
+        return self.tempering * self.log_lik
+
+    def with_tempering(self, tempering: float) -> LikelihoodTable:
+        """The same table with another exponent (for a sensitivity curve)."""
+        if not 0 < float(tempering) <= 1:
+            raise ValueError(f"tempering must be in (0, 1], got {tempering!r}")
+        return LikelihoodTable(
+            self.axes, self.concentration, self.log_lik, self.observation_counts,
+            float(tempering), dict(self.info), self.kinematic,
+        )  # fmt: skip
+
+    def refine(self, factor: int = 10, axis: str = "G") -> LikelihoodTable:
+        """The table on a grid ``factor`` times finer along ``axis``.
+
+        Concentrations are interpolated linearly (as the continuous model does) and the
+        log-likelihoods recomputed, so the grid engine on the refined table is a quadrature
+        of the continuous model (:func:`goalbayes.models.goal.goal_model`).
+        """
+        if factor < 1:
+            raise ValueError(f"factor must be >= 1, got {factor}")
+        g = self.axes[axis]
+        pairs = zip(g[:-1], g[1:], strict=True)
+        fine = np.unique(np.concatenate([np.linspace(a, b, factor + 1) for a, b in pairs]))
+        fine = fine if len(g) > 1 else g
+        a = list(self.axes).index(axis)
+        moved = np.moveaxis(self.concentration, a, -1)
+        flat = moved.reshape(-1, len(g))
+        out = np.stack([np.interp(fine, g, row) for row in flat]).reshape(moved.shape[:-1] + (-1,))
+        conc = np.moveaxis(out, -1, a)
+        axes = dict(self.axes)
+        axes[axis] = fine
+        ll = dm_log_lik(conc, self.observation_counts)
+        kin = self.kinematic
+        if kin is not None:
+
+            def fine_of(x: np.ndarray) -> np.ndarray:
+                mv = np.moveaxis(x, a, -1).reshape(-1, len(g))
+                out = np.stack([np.interp(fine, g, row) for row in mv])
+                return np.moveaxis(out.reshape(np.moveaxis(x, a, -1).shape[:-1] + (-1,)), -1, a)
+
+            kin = KinematicTable(
+                fine_of(kin.hit_prob), fine_of(kin.mu), fine_of(kin.sd), kin.apex, kin.hit
+            )
+        return LikelihoodTable(
+            axes, conc, ll, self.observation_counts, self.tempering, dict(self.info), kin
+        )
+
+    def interpolate(self, values: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """Multilinear interpolation of the concentrations at continuous parameter values.
+
+        Args:
+            values: ``name -> tensor`` for every axis, all of one shape ``S`` (a scalar or
+                ``(*S, 1)``, the trailing singleton being the observation plate); values
+                outside an axis' grid are clamped to its end points.
+
+        Returns:
+            ``(*S, M, M)`` concentrations, differentiable in the values.
+        """
+        return multilinear(self.concentration, self.axes, values)
+
+
+def build_likelihood_table(
+    demonstration: Trajectory,
+    *,
+    body: Pendulum | None = None,
+    axes: Mapping[str, Sequence[float]] | None = None,
+    likelihood: DoFLikelihood | None = None,
+    num_trials: int = 8,
+    duration: float = 60.0,
+    transient: float = 10.0,
+    embedding_lags: int = 5,
+    n_neighbors: int = 10,
+    max_components: int = 8,
+    pseudocount: float = 0.5,
+    tempering: float = 1.0,
+    seed: int = 0,
+    backend: str = "numba",
+    goal_bandwidth: float = 0.2,
+) -> LikelihoodTable:
+    """Simulate candidates on a grid (common random numbers) and build the swing likelihood.
+
+    Args:
+        demonstration: One observed movement (a one-trial Trajectory, transient dropped).
+        body: The imitator's pendulum (scalar parameters); ``None``: the demonstration's
+            own body (the same-pendulum condition).
+        axes: ``name -> grid`` for ``"G"`` (default ``0, 0.05, ..., 0.9``) and optionally
+            ``"theta_min"``, ``"mass"``, ``"length"`` (latent body axes).
+        likelihood: A DoFLikelihood already fitted on the demonstration (reused so that
+            alternative models score the *same* observations).
+        num_trials: Mental simulations per grid point (>= 2 to estimate the inflation).
+        duration, transient: Seconds per simulated action and seconds dropped.
+        embedding_lags, n_neighbors, max_components, pseudocount: Symbol settings.
+        tempering: Exponent in (0, 1]; 1 (the default) is the stated model itself.
+        seed: Seed of the candidates (all grid points share trial ``j``'s noise).
+        backend: Simulator backend.
+        goal_bandwidth: Kernel sd (rad) pooling candidate counts over neighbouring goals
+            on the same side of the barrier (:func:`smooth_over_goals`, a local-likelihood
+            surrogate of the chain over G); 0 keeps every grid point's own candidates. The
+            default 0.2 was chosen on demonstration seeds 1000-1004 (pi/6, both kinds) as the
+            smallest of 0, 0.05, 0.1, 0.2 whose median total variation between two candidate
+            seeds was below 0.05 (0.69, 0.22, 0.084, 0.036).
+
+    Returns:
+        The table, ``log_lik`` of shape ``(*grid, n_swings)``.
+
+    Raises:
+        ValueError: for an unknown axis, an empty or non-finite grid, a multi-trial or NaN
+            demonstration, or a bad tempering value.
+    """
+    demonstration = one_trial(demonstration, what="demonstration")
+    if not torch.isfinite(demonstration.theta).all():
+        raise ValueError("the demonstration contains NaN or inf")
+    if isinstance(tempering, str) or not 0 < float(tempering) <= 1:
+        raise ValueError(
+            f"tempering must be a float in (0, 1] (1 = the stated model, no tempering), "
+            f"got {tempering!r}"
+        )
+    body = demonstration.body if body is None else body
+    if body.batch_size is not None:
+        raise ValueError("body must have scalar parameters")
+    axes = _check_axes(axes)
+    if likelihood is None:
+        likelihood = DoFLikelihood.fit(
+            demonstration,
+            embedding_lags=embedding_lags,
+            n_neighbors=n_neighbors,
+            max_components=max_components,
+            pseudocount=pseudocount,
+            random_state=0,
+        )
+    obs = swing_observations(likelihood, demonstration)
+    mesh = np.meshgrid(*axes.values(), indexing="ij")
+    flat = {k: m.reshape(-1) for k, m in zip(axes, mesh, strict=True)}
+    params = {
+        k: (torch.tensor(flat[k], dtype=DTYPE) if k in flat else getattr(body, k))
+        for k in BODY_AXES
+    }
+    cand = simulate_candidates(
+        body.replace(**params),
+        flat["G"],
+        num_trials=num_trials,
+        seed=seed,
+        duration=duration,
+        transient=transient,
+        dt=demonstration.dt,
+        common_random_numbers=True,
+        backend=backend,
+    )
+    shape = tuple(len(v) for v in axes.values())
+    counts = likelihood.counts(cand)  # (B, trials, M, M)
+    m = likelihood.n_symbols
+    eff, inflation = _concentration(counts, likelihood.pseudocount)
+    barrier = flat.get("theta_min", np.full(len(flat["G"]), float(body.theta_min)))
+    eff = smooth_over_goals(
+        eff.reshape(*shape, m, m), axes["G"], barrier.reshape(shape)[0], goal_bandwidth
+    ).reshape(-1, m, m)
+    conc = likelihood.pseudocount + eff
+    ll = dm_log_lik(conc, obs)  # (B, n_obs)
+    n_row = obs.sum((0, -1)).astype(np.float64)  # (M,) transitions out of each symbol
+    a_row = conc.sum(-1)  # (B, M)
+    frac = ((a_row + 1) / (n_row + a_row) * n_row).sum(-1) / max(n_row.sum(), 1.0)
+    info = {
+        "body": {k: float(getattr(body, k)) for k in _BODY_KEYS},
+        "demo_body": {k: float(getattr(demonstration.body, k)) for k in _BODY_KEYS},
+        "num_trials": int(num_trials),
+        "duration": float(duration),
+        "transient": float(transient),
+        "embedding_lags": int(likelihood.embedding_lags),
+        "n_symbols": int(m),
+        "pseudocount": float(likelihood.pseudocount),
+        "candidate_seed": int(seed),
+        "goal_bandwidth": float(goal_bandwidth),
+        "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over swings)",
+        "variance_inflation": inflation.reshape(shape),
+        "implied_tempering": float(np.minimum(frac, 1.0).mean()),
+        "mean_run_length": _mean_run_length(likelihood),
+    }
+    tms = flat.get("theta_min", float(body.theta_min))
+    kin = kinematic_table(cand, flat, demonstration, tms, len(likelihood.demo_symbols[0]))
+    if len(kin.apex) != obs.shape[0]:
+        raise ValueError(
+            f"internal: {len(kin.apex)} turning points for {obs.shape[0]} swings"
+        )  # pragma: no cover
+    kin = KinematicTable(
+        kin.hit_prob.reshape(shape), kin.mu.reshape(shape), kin.sd.reshape(shape), kin.apex, kin.hit
+    )
+    return LikelihoodTable(
+        axes,
+        conc.reshape(*shape, m, m),
+        ll.reshape(*shape, obs.shape[0]),
+        obs,
+        float(tempering),
+        info,
+        kin,
+    )
+
+
+def _check_axes(axes: Mapping[str, Sequence[float]] | None) -> dict[str, np.ndarray]:
+    axes = {"G": default_goal_grid()} if axes is None else dict(axes)
+    if "G" not in axes:
+        axes = {"G": default_goal_grid(), **axes}
+    unknown = sorted(set(axes) - {"G", *BODY_AXES})
+    if unknown:
+        raise ValueError(f"unknown latent axes {unknown}; allowed: G, {', '.join(BODY_AXES)}")
+    out = {
+        k: np.asarray(axes[k], dtype=np.float64).reshape(-1) for k in ("G", *BODY_AXES) if k in axes
+    }
+    for k, v in out.items():
+        if v.size == 0 or not np.isfinite(v).all():
+            raise ValueError(f"grid of {k} must be non-empty and finite")
+        if np.any(np.diff(v) <= 0):
+            raise ValueError(f"grid of {k} must be strictly increasing")
+    return out
+
+
+def _mean_run_length(likelihood: DoFLikelihood) -> float:
+    """Mean number of samples a symbol persists in the demonstration."""
+    sym = np.concatenate(likelihood.demo_symbols)
+    return float(len(sym) / max(int(np.count_nonzero(np.diff(sym))), 1))
