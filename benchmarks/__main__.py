@@ -1,4 +1,6 @@
-"""Run every benchmark (``make bench``) or the ones named: ``python -m benchmarks pendulum``.
+"""Run every benchmark (``make bench``) or the ones named: ``python -m benchmarks pendulum``;
+options after one name go to it (``python -m benchmarks cli --repeat=3``: flags only, values
+as ``--repeat=3`` or attached).
 
 Timings on a shared 2-core machine are noisy, so each benchmark reports ratios against a
 baseline timed in the same process; results go to ``runs/bench/<name>.json``.
@@ -20,7 +22,11 @@ def main(argv: list[str] | None = None) -> int:
     names = sorted(
         m.name[6:] for m in pkgutil.iter_modules([str(here)]) if m.name.startswith("bench_")
     )
-    chosen = argv or names
+    chosen = [a for a in argv if not a.startswith("-")] or names
+    options = [a for a in argv if a.startswith("-")]  # passed to the benchmark(s)
+    if options and len(chosen) != 1:
+        print("error: options need exactly one benchmark name", file=sys.stderr)
+        return 2
     unknown = sorted(set(chosen) - set(names))
     if unknown:
         print(
@@ -30,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for name in chosen:
         print(f"== {name}")
-        result = importlib.import_module(f"benchmarks.bench_{name}").main([])
+        result = importlib.import_module(f"benchmarks.bench_{name}").main(options)
         atomic_write_json(Path("runs") / "bench" / f"{name}.json", result)
     return 0
 

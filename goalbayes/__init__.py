@@ -20,6 +20,9 @@ _LAZY = {
     "Trajectory": "goalbayes.sim",
     "ZeroController": "goalbayes.sim",
     "simulate": "goalbayes.sim",
+    "Body": "goalbayes.sim",
+    "ReachController": "goalbayes.sim",
+    "TwoLinkArm": "goalbayes.sim",
     "infer_goal": "goalbayes.models.goal",
 }
 
@@ -39,9 +42,12 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "Body",
     "EnergyController",
     "Pendulum",
+    "ReachController",
     "Trajectory",
+    "TwoLinkArm",
     "ZeroController",
     "infer_goal",
     "simulate",

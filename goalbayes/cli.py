@@ -33,6 +33,7 @@ from typing import Any, NoReturn
 from goalbayes._validation import check_int, check_real
 from goalbayes.workflow.config import ConfigError, load_config, toml_from_config
 from goalbayes.workflow.files import FIGURE_FORMATS
+from goalbayes.workflow.runner import HEADLINE_ROWS, execute, print_result
 
 #: The experiment ``goalbayes demo`` runs.
 DEMO_EXPERIMENT = "goal_posterior"
@@ -52,8 +53,6 @@ INFER_OPTIONS: dict[str, tuple[str, ...]] = {
 }
 #: Columns of ``compare``'s table a user reads, in this order.
 COMPARE_COLUMNS = ("elpd_loo", "elpd_diff", "weight", "se", "dse", "warning")
-#: Rows of the headline table ``run`` prints.
-HEADLINE_ROWS = 12
 
 _DEFAULT_CACHE = "runs/.cache"
 
@@ -154,8 +153,6 @@ def _check_out(out: Any) -> None:
 
 
 def _run_module(module, cfg, args: argparse.Namespace, out, executor=None) -> tuple[Any, dict]:
-    from goalbayes.workflow.runner import execute
-
     _check_out(out)
     return execute(
         module.NAME,
@@ -171,49 +168,10 @@ def _run_module(module, cfg, args: argparse.Namespace, out, executor=None) -> tu
     )
 
 
-def _scalar_rows(summary: Any, limit: int = HEADLINE_ROWS) -> list[tuple[str, str]]:
-    """``(key path, value)`` of the first numbers of a summary (timings left out)."""
-    rows: list[tuple[str, str]] = []
-    stack: list[tuple[str, Any]] = [("", summary)]
-    while stack and len(rows) < limit:
-        prefix, node = stack.pop(0)
-        if isinstance(node, dict):
-            items = [(f"{prefix}.{k}" if prefix else str(k), v) for k, v in node.items()]
-            stack[:0] = [(p, v) for p, v in items if "timing" not in p]
-        elif isinstance(node, (int, float)) and not isinstance(node, bool):
-            rows.append((prefix, f"{node:.4g}" if isinstance(node, float) else str(node)))
-    return rows
-
-
-def headline(module, summary: dict) -> list[tuple[str, str]]:
-    """The headline numbers of a run: the experiment's ``report_rows`` (quantity, ours),
-    else the first numbers of its summary."""
-    rows_of = getattr(module, "report_rows", None)
-    if rows_of is not None:
-        try:
-            return [(str(q), str(ours)) for q, _paper, ours in rows_of(summary)]
-        except (KeyError, TypeError, ValueError):
-            pass
-    return _scalar_rows(summary)
-
-
 def _print_result(run, summary: dict, module=None) -> None:
-    """Print the run's human-readable tables (or a short table of its headline numbers),
-    then where its files are; the full summary stays in ``summary.json``."""
-    tables = [run.path / n for n in ("summary_table.txt", "compare.txt")]
-    tables = [p for p in tables if p.exists()]
-    if tables:
-        for p in tables:
-            print(p.read_text(encoding="utf-8").rstrip() + "\n")
-    else:
-        rows = headline(module, summary)
-        if rows:
-            width = max(len(q) for q, _ in rows)
-            for q, v in rows:
-                print(f"{q:<{width}}  {v}")
-            print()
-    print(f"summary: {run.path / 'summary.json'}")
-    print(f"run directory: {run.path}")
+    """Print the run's headline numbers and where its files are (see
+    :func:`goalbayes.workflow.runner.print_result`)."""
+    print_result(run, summary, module if module is not None else "", limit=HEADLINE_ROWS)
 
 
 # --------------------------------------------------------------------------- commands
@@ -335,10 +293,9 @@ def _compare_table(files: list[tuple[str, Path]]):
             models[label] = az.from_netcdf(str(f))
         except Exception as exc:  # noqa: BLE001 - any unreadable file is a user error
             raise CliError(f"cannot read {f}: {type(exc).__name__}: {exc}") from None
-    from goalbayes import diagnostics
+    from goalbayes.diagnostics import compare
 
-    compare = getattr(diagnostics, "compare_saved", None) or diagnostics.compare
-    try:
+    try:  # exact LOO for grid runs; runs on different observed data are refused
         return compare(models)
     except (KeyError, TypeError, ValueError) as exc:
         raise CliError(f"cannot compare these runs: {exc}") from None
@@ -548,7 +505,8 @@ def _os_message(exc: OSError) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
+    """Entry point; returns the exit code (0 ok, 2 bad input, 130 interrupted, 1 for an
+    unexpected error, shown as one line unless ``GOALBAYES_TRACEBACK`` is set)."""
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
@@ -565,6 +523,16 @@ def main(argv: list[str] | None = None) -> int:
         message = " ".join(str(exc).split()) or type(exc).__name__
         print(f"error: {message}", file=sys.stderr)
         return 2
+    except Exception as exc:  # a bug, not bad input: one line, exit 1
+        if os.environ.get("GOALBAYES_TRACEBACK"):
+            raise
+        message = " ".join(str(exc).split())[:300]
+        print(
+            f"error: unexpected {type(exc).__name__}: {message} (set GOALBAYES_TRACEBACK=1 "
+            "to see where)",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

@@ -5,10 +5,11 @@ Modules: :mod:`~goalbayes.workflow.config` (experiment configs, TOML, the goal g
 :mod:`~goalbayes.workflow.seeds`, :mod:`~goalbayes.workflow.files` (atomic files, JSON,
 tables, figures), :mod:`~goalbayes.workflow.rundir` (run directories, manifests, the run
 lock), :mod:`~goalbayes.workflow.runner` (:func:`execute`, :func:`script_main`),
+:mod:`~goalbayes.workflow.budget` (the work and memory of a config, checked before a run),
 :mod:`~goalbayes.workflow.cache` and :mod:`~goalbayes.workflow.codec` (the pickle-free
 cache), :mod:`~goalbayes.workflow.executors`, :mod:`~goalbayes.workflow.timing` and
 :mod:`~goalbayes.workflow.report`. Everything here is light to import (NumPy only); the
-cache, executors and report load on first use.
+cache and executors load on first use.
 """
 
 from __future__ import annotations

@@ -142,7 +142,10 @@ def encode(value: Any) -> tuple[Any, dict[str, np.ndarray]]:
         CodecError: ``value`` holds something that cannot be stored.
     """
     enc = _Encoder()
-    return enc.node(value), enc.arrays
+    try:
+        return enc.node(value), enc.arrays
+    except RecursionError:  # a cycle, or nesting deeper than any stored value needs
+        raise CodecError("cannot store a value nested this deeply (a cycle?)") from None
 
 
 def decode(tree: Any, arrays: dict[str, np.ndarray]) -> Any:
@@ -156,7 +159,7 @@ def decode(tree: Any, arrays: dict[str, np.ndarray]) -> Any:
         return _decode(tree, arrays)
     except CodecError:
         raise
-    except (TypeError, ValueError, KeyError, AttributeError, IndexError) as exc:
+    except (TypeError, ValueError, KeyError, AttributeError, IndexError, RecursionError) as exc:
         raise CodecError(f"stored value does not decode: {type(exc).__name__}: {exc}") from exc
 
 

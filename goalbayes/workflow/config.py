@@ -113,9 +113,7 @@ def _build_dataclass(tp: type, value: Mapping[str, Any], where: str) -> Any:
         )
     try:
         return tp(**dict(value))
-    except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError) as exc:  # ConfigError included
         raise ConfigError(f"{where}: {exc}") from None
 
 
@@ -346,6 +344,14 @@ class ArmDemonstrationConfig(ExperimentConfig):
 
 
 _SECTION = re.compile(r"^\s*(Attributes|Args|Fields):\s*$")
+_ROLE = re.compile(r":\w+:`(~?)([^`]+)`")  # Sphinx roles, shown as plain names
+
+
+def _plain_role(match: re.Match) -> str:
+    name = match.group(2)
+    return name.rsplit(".", 1)[-1] if match.group(1) else name
+
+
 _ENTRY = re.compile(r"^(\s*)(\w+)(?:\s*\([^)]*\))?:\s*(.*)$")
 
 
@@ -386,15 +392,17 @@ def field_docs(cls: type) -> dict[str, str]:
     """One-line description of each field of a config class (empty string if undocumented).
 
     From the field's ``metadata["doc"]``, else the ``Attributes:`` (or ``Args:``) section of
-    the docstring of the class or of the nearest base that documents it.
+    the docstring of the class or of the nearest base that documents it; reStructuredText
+    markup (double backquotes, ``:mod:`x``` roles) is shown as plain text.
     """
     from_doc: dict[str, str] = {}
     for klass in reversed(cls.__mro__):
         from_doc.update(_docstring_entries(klass.__dict__.get("__doc__") or ""))
     docs = {}
     for f in dataclasses.fields(cls):
-        text = f.metadata.get("doc") or from_doc.get(f.name, "")
-        docs[f.name] = " ".join(str(text).split())
+        text = str(f.metadata.get("doc") or from_doc.get(f.name, ""))
+        text = _ROLE.sub(_plain_role, text)
+        docs[f.name] = " ".join(text.replace("``", "").split())
     return docs
 
 

@@ -31,6 +31,8 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, TextIO
 
+from goalbayes._validation import check_int
+
 __all__ = [
     "EXECUTORS",
     "DaskExecutor",
@@ -215,9 +217,7 @@ class ProcessExecutor(Executor):
     name = "processes"
 
     def __init__(self, workers: int | None = None, start_method: str | None = None) -> None:
-        self.workers = int(workers) if workers else _usable_cores()
-        if self.workers < 1:
-            raise ValueError(f"--workers must be >= 1, got {self.workers}")
+        self.workers = _worker_count(workers)
         methods = mp.get_all_start_methods()
         self.start_method = start_method or ("forkserver" if "forkserver" in methods else "spawn")
         self._pool: cf.ProcessPoolExecutor | None = None
@@ -315,9 +315,7 @@ class DaskExecutor(Executor):
                 raise ValueError(f"cannot connect to dask scheduler {scheduler}: {exc}") from exc
             self.workers = len(self._client.scheduler_info().get("workers", {})) or 1
         else:
-            self.workers = int(workers) if workers else _usable_cores()
-            if self.workers < 1:
-                raise ValueError(f"--workers must be >= 1, got {self.workers}")
+            self.workers = _worker_count(workers)
             self._cluster = LocalCluster(
                 n_workers=self.workers,
                 threads_per_worker=1,
@@ -364,6 +362,13 @@ class DaskExecutor(Executor):
 
     def describe(self) -> dict[str, Any]:
         return {**super().describe(), "scheduler": self.scheduler or "LocalCluster(127.0.0.1)"}
+
+
+def _worker_count(workers: int | None) -> int:
+    """``workers`` checked (an integer >= 1), or the usable cores when None or 0."""
+    if workers is None or (workers == 0 and not isinstance(workers, bool)):
+        return _usable_cores()
+    return check_int("--workers", workers, min=1)
 
 
 def _usable_cores() -> int:

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from goalbayes._validation import check_choice, check_real
 from goalbayes.workflow.config import ConfigError
 from goalbayes.workflow.files import (
     FIGURE_FORMATS,
@@ -114,13 +115,36 @@ def is_run_directory(path: str | os.PathLike) -> bool:
     return False
 
 
+#: How deep below a run directory its own folders go (``rows/<row>/cells/<grid>``).
+_OWN_DEPTH = 4
+
+
+def _own_folders(root: Path) -> list[Path]:
+    """``root`` and the folders below it (at most :data:`_OWN_DEPTH` deep) that belong to
+    this run: symlinks are not followed, and a folder that is a run directory of its own
+    (e.g. a run started inside this one) is left to that run."""
+    folders, stack = [], [(root, 0)]
+    while stack:
+        folder, depth = stack.pop()
+        folders.append(folder)
+        if depth == _OWN_DEPTH:
+            continue
+        try:
+            children = sorted(p for p in folder.iterdir() if p.is_dir() and not p.is_symlink())
+        except OSError:
+            continue
+        stack += [(c, depth + 1) for c in children if not is_run_directory(c)]
+    return folders
+
+
 def remove_stale_temporaries(root: str | os.PathLike) -> int:
     """Delete the temporaries a killed run left behind, and nothing else.
 
-    Only inside a run directory (:func:`is_run_directory`), and only files named the way
-    :func:`~goalbayes.workflow.files.atomic_write_bytes` names them, directly in the run
-    directory or below its ``cells/`` folder (the run's own folders). Anything else, hidden
-    or not, is left alone.
+    Only inside a run directory (:func:`is_run_directory`), only files named the way
+    :func:`~goalbayes.workflow.files.atomic_write_bytes` names them
+    (``.<name>.<8 characters>.goalbayes-tmp``), in the run's own folders (sub-runs such as
+    ``rows/<row>/cells/`` included; nested run directories and symlinks excluded). Anything
+    else, hidden or not, is left alone.
 
     Returns:
         The number of files deleted.
@@ -128,19 +152,16 @@ def remove_stale_temporaries(root: str | os.PathLike) -> int:
     root = Path(root)
     if not is_run_directory(root):
         return 0
-    candidates = list(root.glob(f".*{TEMP_SUFFIX}"))
-    cells = root / "cells"
-    if cells.is_dir() and not cells.is_symlink():
-        candidates += cells.glob(f"*/.*{TEMP_SUFFIX}")
     n = 0
-    for p in candidates:
-        if not _TEMP_NAME.match(p.name) or p.is_symlink() or not p.is_file():
-            continue
-        try:
-            p.unlink()
-            n += 1
-        except OSError:
-            pass
+    for folder in _own_folders(root):
+        for p in folder.glob(f".*{TEMP_SUFFIX}"):
+            if not _TEMP_NAME.match(p.name) or p.is_symlink() or not p.is_file():
+                continue
+            try:
+                p.unlink()
+                n += 1
+            except OSError:
+                pass
     return n
 
 
@@ -203,10 +224,13 @@ class RunDir:
     ) -> None:
         if str(path) == "":
             raise ConfigError("the run directory must not be empty (use --out DIR)")
-        if figure_format is not None and figure_format not in FIGURE_FORMATS:
-            raise ConfigError(f"figure format must be one of {', '.join(FIGURE_FORMATS)}")
-        if dpi is not None and not (isinstance(dpi, (int, float)) and 1 <= dpi <= 2400):
-            raise ConfigError(f"dpi must be a number in [1, 2400], got {dpi!r}")
+        try:
+            if figure_format is not None:
+                check_choice("figure format", figure_format, FIGURE_FORMATS)
+            if dpi is not None:
+                dpi = check_real("dpi", dpi, min=1, max=2400)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
         self.path = Path(path)
         try:
             self.path.mkdir(parents=True, exist_ok=True)

@@ -20,6 +20,7 @@ import sys
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from goalbayes.workflow.budget import check_budget
@@ -37,7 +38,10 @@ if TYPE_CHECKING:
     from goalbayes.workflow.cache import Cache
     from goalbayes.workflow.executors import Executor
 
-__all__ = ["default_run_path", "execute", "script_main"]
+__all__ = ["default_run_path", "execute", "headline_rows", "print_result", "script_main"]
+
+#: Rows of the headline table printed after a run.
+HEADLINE_ROWS = 12
 
 
 def default_run_path(
@@ -124,7 +128,11 @@ def execute(
                     f"({', '.join(diff)}); use another --out or --fresh"
                 )
         if fresh and is_run_directory(run.path):
-            shutil.rmtree(run / "cells", ignore_errors=True)
+            cells = run / "cells"
+            if cells.is_symlink():  # drop the link, never what it points to
+                cells.unlink()
+            else:
+                shutil.rmtree(cells, ignore_errors=True)
         run.write_json("config.json", effective)
         start = time.perf_counter()
         started = _dt.datetime.now(_dt.UTC).isoformat()
@@ -145,6 +153,53 @@ def execute(
     return run, summary
 
 
+def headline_rows(
+    summary: Mapping[str, Any], entry: ModuleType | str = "", *, limit: int = HEADLINE_ROWS
+) -> list[tuple[str, str]]:
+    """The headline numbers of a run as ``(quantity, value)`` rows: those of
+    :func:`goalbayes.workflow.report.summary_rows` (the experiment's ``report_rows``, else the
+    first numbers of its summary), at most ``limit``.
+
+    Args:
+        summary: What the experiment's ``main`` returned.
+        entry: The experiment module (or its name).
+        limit: Rows at most.
+    """
+    from goalbayes.workflow.report import summary_rows
+
+    try:
+        rows = summary_rows(entry, summary)
+    except (KeyError, TypeError, ValueError):  # a summary its report_rows cannot read
+        rows = summary_rows(getattr(entry, "NAME", ""), summary)
+    return [(str(q), str(ours)) for q, _paper, ours in rows][:limit]
+
+
+def print_result(
+    run: RunDir,
+    summary: Mapping[str, Any],
+    entry: ModuleType | str = "",
+    *,
+    limit: int = HEADLINE_ROWS,
+) -> None:
+    """Print a run's human-readable tables (``summary_table.txt`` / ``compare.txt`` when
+    it wrote them, else the :func:`headline_rows`), then where its files are. The full
+    summary stays in ``summary.json``."""
+    tables = [run.path / n for n in ("summary_table.txt", "compare.txt")]
+    tables = [p for p in tables if p.exists()]
+    if tables:
+        for p in tables:
+            print(p.read_text(encoding="utf-8").rstrip() + "\n")
+    else:
+        rows = headline_rows(summary, entry, limit=limit)
+        if rows:
+            width = max(len(q) for q, _ in rows)
+            for q, v in rows:
+                print(f"{q:<{width}}  {v}")
+            print()
+    print(f"summary: {run.path / 'summary.json'}")
+    print(f"run directory: {run.path}")
+
+
 def script_main(
     name: str,
     config_cls: type[ExperimentConfig],
@@ -152,6 +207,8 @@ def script_main(
     argv: list[str] | None = None,
 ) -> int:
     """``python -m goalbayes.experiments.<name> [--smoke] [--seed N] [--config F] [--out D]``.
+
+    Prints the headline table (:func:`print_result`), like ``goalbayes run``.
 
     Returns:
         The exit code: 0, or 2 after a one-line ``error: ...`` on stderr.
@@ -170,8 +227,7 @@ def script_main(
             cfg = cfg.replace(seed=args.seed)
         run, summary = execute(name, main, cfg, args.out)
     except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-    print(json.dumps(to_jsonable(summary), indent=2, sort_keys=True))
-    print(f"run directory: {run.path}")
+    print_result(run, summary, sys.modules.get(getattr(main, "__module__", ""), name))
     return 0

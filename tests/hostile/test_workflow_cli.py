@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
 import goalbayes.cli as cli
@@ -112,10 +111,12 @@ def test_config_smoke_heading_and_comments(capsys):
 
 
 def test_run_prints_a_short_table_and_writes_figures_as_asked(tmp_path, capsys):
-    """`run` dumped about 100 lines of summary.json; figures were PNG only at 120 dpi."""
+    """`run` dumped about 100 lines of summary.json; figures were PNG only at 120 dpi.
+    (Also the default suite's `goalbayes run --smoke --seed N` check.)"""
     out = tmp_path / "run"
-    argv = ["run", "fig04_demonstrations", "--smoke", "--out", str(out), "--no-cache"]
-    assert main([*argv, "--format", "svg", "--dpi", "60"]) == 0
+    argv = ["run", "fig04_demonstrations", "--smoke", "--seed", "3", "--out", str(out)]
+    assert main([*argv, "--no-cache", "--format", "svg", "--dpi", "60"]) == 0
+    assert json.loads((out / "config.json").read_text())["seed"] == 3
     printed = capsys.readouterr().out
     assert "{" not in printed and len(printed.splitlines()) <= cli.HEADLINE_ROWS + 4
     assert f"run directory: {out}" in printed and "summary.json" in printed
@@ -147,31 +148,6 @@ def test_infer_body_flags_reach_the_config(tmp_path, capsys, monkeypatch):
         assert "stop" in err or "not supported" in err
 
 
-def test_compare_prints_the_columns_a_user_reads_and_hides_its_temporary(tmp_path, capsys):
-    """`compare` was cut by pandas (`...`); `compare --out DIR` named its temporary file."""
-    az = pytest.importorskip("arviz")
-    rng = np.random.default_rng(0)
-    dirs = []
-    for i, shift in enumerate((0.0, 1.5)):
-        d = tmp_path / f"a_rather_long_run_directory_name_{i}"
-        d.mkdir()
-        idata = az.from_dict(
-            posterior={"G": rng.normal(size=(2, 100))},
-            log_likelihood={"obs": rng.normal(-1.0 - shift, 0.1, size=(2, 100, 12))},
-        )
-        idata.to_netcdf(str(d / "posterior.nc"))
-        dirs.append(str(d))
-    assert main(["compare", *dirs, "--out", str(tmp_path)]) == 2
-    err = _one_line_error(capsys, "is a directory")
-    assert ".tmp" not in err
-    assert main(["compare", *dirs]) == 0
-    out = capsys.readouterr().out
-    assert "..." not in out and "rows x" not in out
-    header = out.splitlines()[0].split()
-    assert header == [c for c in cli.COMPARE_COLUMNS if c in header]
-    assert {"elpd_loo", "elpd_diff", "weight"} <= set(header)
-
-
 def test_keyboard_interrupt_is_exit_130(capsys, monkeypatch):
     def interrupted(args):
         raise KeyboardInterrupt
@@ -179,6 +155,18 @@ def test_keyboard_interrupt_is_exit_130(capsys, monkeypatch):
     monkeypatch.setattr(cli, "_cmd_list", interrupted)
     assert main(["list"]) == 130
     _one_line_error(capsys, "interrupted")
+
+
+def test_an_unexpected_error_is_one_line_exit_1(capsys, monkeypatch):
+    def broken(args):
+        raise RuntimeError("something\ninside broke")
+
+    monkeypatch.setattr(cli, "_cmd_list", broken)
+    assert main(["list"]) == 1
+    _one_line_error(capsys, "unexpected RuntimeError: something inside broke")
+    monkeypatch.setenv("GOALBAYES_TRACEBACK", "1")
+    with pytest.raises(RuntimeError):
+        main(["list"])
 
 
 def test_help_does_not_import_the_numerical_stack():

@@ -13,6 +13,7 @@ import pytest
 
 from goalbayes.workflow import ConfigError, ExperimentConfig, RunDir, execute
 from goalbayes.workflow.files import TEMP_SUFFIX as TEMP
+from goalbayes.workflow.files import npz_bytes
 from goalbayes.workflow.rundir import RunLock, is_run_directory, remove_stale_temporaries
 
 
@@ -53,16 +54,23 @@ def test_stale_temporaries_only_the_runs_own(tmp_path):
     run = tmp_path / "run"
     execute("toy", _main, Cfg(), run)
     assert is_run_directory(run)
-    ours = [run / f".summary.json.k3j4h5g6{TEMP}", run / "cells" / "g" / f".c0.npz.abcdefgh{TEMP}"]
+    nested = run / "nested"  # another run started inside this one
+    execute("toy", _main, Cfg(), nested)
+    ours = [
+        run / f".summary.json.k3j4h5g6{TEMP}",
+        run / "cells" / "g" / f".c0.npz.abcdefgh{TEMP}",
+        run / "rows" / "k=5" / "cells" / "g" / f".c0.npz.abcdefgh{TEMP}",  # a sub-run's
+    ]
     theirs = [
         run / ".notes.tmp",
-        run / "cells" / ".x.abcdefgh.tmp",
-        run / "sub" / ".z.abcdefgh.tmp",
+        run / ".y.abcdefgh.tmp",
+        run / "cells" / f".short{TEMP}",  # not our name pattern
+        nested / f".summary.json.abcdefgh{TEMP}",  # the nested run's own
     ]
     for p in ours + theirs:
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text("x")
-    assert remove_stale_temporaries(run) == 2
+    assert remove_stale_temporaries(run) == 3
     assert not any(p.exists() for p in ours) and all(p.exists() for p in theirs)
     plain = tmp_path / "plain"
     plain.mkdir()
@@ -145,3 +153,32 @@ def test_a_damaged_cell_is_recomputed(tmp_path, damage):
         "computed": 1,
         "resumed": 2,
     }
+
+
+def test_planted_symlinks_are_never_followed_to_delete_or_overwrite(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "keep.npz").write_bytes(b"not ours")
+    (outside / f".keep.abcdefgh{TEMP}").write_bytes(b"not ours either")
+    run = tmp_path / "run"
+    execute("toy", _main, Cfg(n=2), run)
+    cell = run / "cells" / "g" / "c0.npz"
+    cell.unlink()
+    cell.symlink_to(outside / "keep.npz")  # a cell pointing outside the run
+    (run / "cells" / "g" / f".c9.npz.abcdefgh{TEMP}").symlink_to(outside / f".keep.abcdefgh{TEMP}")
+    _, summary = execute("toy", _main, Cfg(n=2), run)
+    assert summary == {"total": 1}
+    assert not cell.is_symlink()  # replaced by the recomputed cell, the target untouched
+    assert (outside / "keep.npz").read_bytes() == b"not ours"
+    assert (outside / f".keep.abcdefgh{TEMP}").read_bytes() == b"not ours either"
+    shutil_cells = run / "cells"
+    for p in sorted(shutil_cells.rglob("*"), reverse=True):
+        p.unlink() if not p.is_dir() or p.is_symlink() else p.rmdir()
+    shutil_cells.rmdir()
+    shutil_cells.symlink_to(outside)  # cells/ itself pointing outside
+    (outside / "g").mkdir()
+    (outside / "g" / "c0.npz").write_bytes(npz_bytes({"x": [99]}))  # a stale cell
+    _, summary = execute("toy", _main, Cfg(n=3), run, fresh=True)
+    assert (outside / "keep.npz").read_bytes() == b"not ours"
+    assert (outside / "g" / "c0.npz").exists()  # the link is dropped, not its target
+    assert not shutil_cells.is_symlink() and summary == {"total": 3}  # nothing stale resumed

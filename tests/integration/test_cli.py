@@ -3,19 +3,22 @@
 from __future__ import annotations
 
 import json
+import os
+import shutil
+from pathlib import Path
 
-from goalbayes.cli import main
+import numpy as np
+import pytest
+
+import goalbayes.cli as cli
+import goalbayes.experiments as experiments
+from goalbayes.cli import build_parser, main
+from goalbayes.workflow import load_config
 
 
 def test_list(capsys):
     assert main(["list"]) == 0
     assert "fig04_demonstrations" in capsys.readouterr().out
-
-
-def test_run_smoke(tmp_path, capsys):
-    out = tmp_path / "run"
-    assert main(["run", "fig04_demonstrations", "--smoke", "--seed", "3", "--out", str(out)]) == 0
-    assert json.loads((out / "config.json").read_text())["seed"] == 3
 
 
 def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
@@ -33,18 +36,6 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
     assert main(["run", "fig04_demonstrations", "--config", str(tmp_path / "no.toml")]) == 2
     assert "does not exist" in capsys.readouterr().err
 
-
-# --------------------------------------------------------------------------- issue 8
-import os  # noqa: E402
-import shutil  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-import goalbayes.experiments as experiments  # noqa: E402
-from goalbayes.cli import build_parser  # noqa: E402
-from goalbayes.workflow import load_config  # noqa: E402
 
 CONFIG_DIR = Path(experiments.__file__).parent / "configs"
 #: configs/*.toml written by `goalbayes config NAME` and kept equal to the defaults.
@@ -183,7 +174,7 @@ def test_compare_needs_saved_inference_data(tmp_path, capsys):
     rng = np.random.default_rng(0)
     dirs = []
     for i, shift in enumerate((0.0, 1.5)):
-        d = tmp_path / f"run{i}"
+        d = tmp_path / f"run{i}_with_a_rather_long_directory_name"  # pandas must not cut
         d.mkdir()
         idata = az.from_dict(
             posterior={"G": rng.normal(size=(2, 100))},
@@ -198,6 +189,16 @@ def test_compare_needs_saved_inference_data(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "run0" in out and "run1" in out and "elpd" in out
     assert csv.read_text().splitlines()[1].startswith("run0")  # the better model first
+    # issue 16: the table was cut by pandas ("...", "[2 rows x 9 columns]"): print the
+    # columns a user reads, whole
+    assert "..." not in out and "rows x" not in out
+    header = out.splitlines()[0].split()
+    assert header == [c for c in cli.COMPARE_COLUMNS if c in header]
+    assert {"elpd_loo", "elpd_diff", "weight"} <= set(header)
+    # issue 15: `compare --out DIR` named its temporary file
+    assert main(["compare", *dirs, "--out", str(tmp_path)]) == 2
+    err = _one_line_error(capsys, "is a directory")
+    assert ".tmp" not in err and "Errno" not in err
 
 
 def test_reproduce_smoke_writes_the_report(tmp_path, capsys, fig10_smoke):
@@ -220,3 +221,27 @@ def test_reproduce_smoke_writes_the_report(tmp_path, capsys, fig10_smoke):
             assert (out / line.split("](")[1].rstrip(")")).exists(), line
     man = json.loads((out / "fig10_completion" / "manifest.json").read_text())
     assert man["cells"]["computed"] == 0  # resumed
+
+
+def test_compare_two_real_runs_exactly_and_refuse_different_data(tmp_path, capsys, smoke_run):
+    """Issue 16: `compare RUN RUN` printed NaN (PSIS-LOO on resampled grid atoms) and
+    accepted runs on different data. Two copies of the session's goal_posterior smoke run
+    (the same data) compare exactly; a copy whose observed data differ is refused."""
+    az = pytest.importorskip("arviz")
+    run, _ = smoke_run("goal_posterior")
+    a, b, other = tmp_path / "a", tmp_path / "b", tmp_path / "other"
+    for d in (a, b, other):
+        shutil.copytree(run.path, d)
+    assert main(["compare", str(a), str(b)]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out.lower(), out
+    rows = {line.split()[0]: line.split() for line in out.splitlines()[1:] if line.strip()}
+    assert set(rows) == {"a", "b"}
+    idata = az.from_netcdf(str(other / "posterior.nc")).copy()
+    group = idata.observed_data
+    name = next(iter(group.data_vars))
+    idata.observed_data[name] = group[name] + 1
+    (other / "posterior.nc").unlink()
+    idata.to_netcdf(str(other / "posterior.nc"))
+    assert main(["compare", str(a), str(other)]) == 2
+    _one_line_error(capsys, "different")

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import toy_experiment as toy
+import toy_experiment as toy  # beside this file (pytest puts its folder on sys.path)
 
 from goalbayes.experiments import fig10_completion
 from goalbayes.workflow import ConfigError, execute

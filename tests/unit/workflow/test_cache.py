@@ -187,6 +187,13 @@ def test_codec_malformed_data_is_an_error(tree):
         decode(tree, {})
 
 
+def test_codec_refuses_cycles():
+    loop: list = []
+    loop.append(loop)
+    with pytest.raises(CodecError, match="deeply"):
+        encode(loop)
+
+
 def test_codec_rebuilt_objects_are_checked_again():
     tree, arrays = encode(_Point(1.0))
     tree["state"]["$dict"][0][1] = -1.0

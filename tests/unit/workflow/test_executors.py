@@ -93,3 +93,25 @@ def test_limit_threads_sets_the_environment(monkeypatch):
         monkeypatch.delenv(var, raising=False)
     limit_threads(1)
     assert os.environ["OMP_NUM_THREADS"] == "1" and os.environ["MKL_NUM_THREADS"] == "1"
+
+
+def _sleepy_cell(shared, args):
+    import time
+
+    time.sleep(args)
+    return {"x": np.array([args])}
+
+
+def test_terminate_stops_busy_workers_at_once():
+    import time
+
+    ex = ProcessExecutor(2)
+    cells = iter(ex.map_cells(_sleepy_cell, None, [("a", 0.0), ("b", 30.0), ("c", 30.0)]))
+    assert next(cells)[0] == "a"
+    workers = list(ex._pool._processes.values())
+    start = time.perf_counter()
+    ex.terminate()
+    assert time.perf_counter() - start < 10
+    assert all(not p.is_alive() for p in workers)
+    ex.terminate()  # idempotent
+    ex.close()
