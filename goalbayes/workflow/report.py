@@ -25,7 +25,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from goalbayes.workflow.files import atomic_write_text
+from goalbayes.workflow.files import FIGURE_FORMATS, atomic_write_text
 
 __all__ = [
     "NA",
@@ -176,9 +176,13 @@ def build_report(
         fig = summary.get("figure") if isinstance(summary, Mapping) else None
         if isinstance(fig, str) and (run / fig).exists():
             figures.append(fig)
-        figures += sorted(p.name for p in run.glob("*.png") if p.name not in figures)
+        figures += sorted(
+            p.name for fmt in FIGURE_FORMATS for p in run.glob(f"*.{fmt}") if p.name not in figures
+        )
         for f in figures:
-            lines += [f"![{name}: {f}]({name}/{f})", ""]
+            # A PDF does not render inline in Markdown: link it instead of embedding it.
+            embed = "" if f.endswith(".pdf") else "!"
+            lines += [f"{embed}[{name}: {f}]({name}/{f})", ""]
     return "\n".join(lines).rstrip() + "\n"
 
 
