@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -56,6 +56,13 @@ class Config(DemonstrationConfig):
         )
 
 
+def _mark_bounds(line: Callable[..., Any], theta_min: float) -> None:
+    """Draw the bounds ``-theta_min`` and ``+theta_min`` with ``line`` (``ax.axhline`` or
+    ``ax.axvline``), labelled once."""
+    for s in (-1, 1):
+        line(s * theta_min, ls="--", c="k", lw=0.8, label="bound ±theta_min" if s > 0 else None)
+
+
 def main(config: Config, run: RunDir) -> dict:
     """Simulate both demonstrators, draw Fig. 4, return the summary."""
     import matplotlib
@@ -92,9 +99,7 @@ def main(config: Config, run: RunDir) -> dict:
         en = np.insert(energy[0, :n], jumps, np.nan)
         ax = axes[row, 0]
         ax.plot(t, th, lw=0.8)
-        for s in (-1, 1):
-            label = "bound ±theta_min" if s > 0 else None
-            ax.axhline(s * config.theta_min, ls="--", c="k", lw=0.8, label=label)
+        _mark_bounds(ax.axhline, config.theta_min)
         ax.legend(loc="lower right", fontsize=8)
         ax.set(
             xlabel="time (s)",
@@ -116,9 +121,7 @@ def main(config: Config, run: RunDir) -> dict:
         ax.legend(loc="lower right", fontsize=8)
         ax = axes[row, 2]
         ax.plot(th, om, lw=0.5)
-        for s in (-1, 1):
-            label = "bound ±theta_min" if s > 0 else None
-            ax.axvline(s * config.theta_min, ls="--", c="k", lw=0.8, label=label)
+        _mark_bounds(ax.axvline, config.theta_min)
         ax.legend(loc="lower right", fontsize=8)
         ax.set(xlabel="angle (rad)", ylabel="angular velocity (rad/s)", xlim=(-math.pi, math.pi))
     run.save_figure("fig04_demonstrations.png", fig)

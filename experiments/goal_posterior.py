@@ -6,94 +6,104 @@ pi/8; docs/science.md §3) -- or loads a user's observed angle series (``observe
 .infer_goal`, prints and writes a summary table, saves the InferenceData as NetCDF
 (``posterior.nc``) and a plot of the posterior with theta_min marked
 (``goal_posterior.png``). With ``compare_models`` it also compares, by exact grid LOO and
-``az.compare``, the hypotheses "the goal lies beyond the bound" (prior on G < theta_min)
-and "the goal is at or below the bound" (prior on G >= theta_min), on the same observations.
+``az.compare``, the hypotheses ``goal_in_infeasible_region`` (prior uniform on G < theta_min)
+and ``goal_feasible`` (prior uniform on G >= theta_min), on the same observations.
 
 CLI: ``goalbayes demo`` runs ``Config()``; ``goalbayes infer PATH --theta-min X --engine E``
-runs ``Config(observed_path=PATH, theta_min=X, engine=E)``; a bad file is a ConfigError
-(a ValueError) with a one-line message.
+runs ``Config(observed_path=PATH, theta_min=X, engine=E)``, and ``--mass``, ``--length``,
+``--trial`` set ``observed_mass``, ``observed_length``, ``observed_trial``; a bad file is a
+ConfigError (a ValueError) with a one-line message.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import sys
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from goalbayes.workflow import (
-    ConfigError,
-    DemonstrationConfig,
-    RunDir,
-    child_seed,
-    regular_grid,
-    script_main,
-)
+from goalbayes.models.settings import GoalEngineConfig
+from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
+
+if TYPE_CHECKING:
+    from goalbayes.sim import Pendulum
 
 NAME = "goal_posterior"
 DESCRIPTION = "Posterior over the goal G of a goal-failed (or a user's observed) demonstration"
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(DemonstrationConfig):
-    """Settings of the goal-posterior job (docs/science.md §3, §4.3; models/goal.py)."""
+class Config(GoalEngineConfig):
+    """Settings of the goal-posterior job (docs/science.md §3, §4.3; models/goal.py).
+
+    Attributes:
+        demo_goal: Goal of the built-in goal-failed demonstration (rad).
+        observed_path: A user's angle series (CSV ``time,theta`` or NPZ) instead of it.
+        observed_mass: Mass of the pendulum that produced the observed series (> 0).
+        observed_length: Length of the pendulum that produced the observed series (> 0).
+        observed_trial: The trial of an NPZ file holding several (None: the only one).
+        imitator_mass: Mass of the imitator's pendulum (> 0).
+        imitator_length: Length of the imitator's pendulum (> 0).
+        max_components: Largest number of mixture components of the symbolisation (>= 1).
+        engine: Inference engine: grid, svi or importance.
+        compare_models: Compare "goal in the infeasible region" with "goal feasible".
+    """
+
+    SMOKE = {
+        "duration": 25.0,
+        "transient": 5.0,
+        "candidate_duration": 20.0,
+        "goal_step": 0.15,
+        "num_trials": 3,
+        "num_samples": 300,
+    }
+    NEEDS_BOUND = False  # a user's series may come from a body without a bound
 
     demo_goal: float = 0.0
     observed_path: str | None = None
+    observed_mass: float = 1.0
+    observed_length: float = 1.0
+    observed_trial: int | None = None
     imitator_mass: float = 1.0
     imitator_length: float = 1.0
-    goal_step: float = 0.05
-    goal_max: float = 0.9
-    num_trials: int = 8
-    candidate_duration: float = 60.0
-    embedding_lags: int = 5
     max_components: int = 8
-    tempering: float = 1.0  # 1 = the stated model; < 1 only for a sensitivity analysis
     engine: str = "grid"
-    num_samples: int = 2000
     compare_models: bool = True
-    seed: int = 10000  # held out (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if self.candidate_duration <= self.transient:
-            raise ConfigError("candidate_duration must exceed transient")
-        if self.goal_step <= 0 or not 0 < self.goal_max < math.pi:
-            raise ConfigError("goal_step must be > 0 and goal_max in (0, pi)")
-        for name in ("num_trials", "embedding_lags", "max_components", "num_samples"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.imitator_mass <= 0 or self.imitator_length <= 0:
-            raise ConfigError("imitator_mass and imitator_length must be > 0")
+        if self.max_components < 1:
+            raise ConfigError(f"max_components must be >= 1, got {self.max_components}")
+        for name in ("imitator_mass", "imitator_length", "observed_mass", "observed_length"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.observed_trial is not None and self.observed_trial < 0:
+            raise ConfigError(f"observed_trial must be >= 0, got {self.observed_trial}")
         if self.engine not in ("grid", "svi", "importance"):
             raise ConfigError(f"engine must be grid, svi or importance, got {self.engine!r}")
-        if isinstance(self.tempering, str) or not 0 < self.tempering <= 1:
-            raise ConfigError(f"tempering must be in (0, 1], got {self.tempering}")
         if self.observed_path is not None:
             from goalbayes.sim.io import load_series
 
             try:
-                load_series(self.observed_path)
+                load_series(
+                    self.observed_path, trial=self.observed_trial, body=self.observed_body()
+                )
             except ValueError as exc:
                 raise ConfigError(str(exc)) from None
 
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            duration=25.0,
-            transient=5.0,
-            candidate_duration=20.0,
-            goal_step=0.15,
-            num_trials=3,
-            num_samples=300,
-        )
+    def observed_body(self) -> Pendulum:
+        """The :class:`~goalbayes.sim.Pendulum` that produced the observed series."""
+        from goalbayes.sim import Pendulum
 
-    @property
-    def goals(self) -> np.ndarray:
-        return regular_grid(self.goal_step, self.goal_max)
+        return Pendulum(
+            mass=self.observed_mass,
+            length=self.observed_length,
+            theta_min=self.theta_min,
+            noise_std=self.noise_std,
+        )
 
 
 def load_demonstration(config: Config):
@@ -101,8 +111,10 @@ def load_demonstration(config: Config):
     if config.observed_path is not None:
         from goalbayes.sim.io import as_demonstration, load_series
 
-        t, th = load_series(config.observed_path)
-        return as_demonstration(t, th, theta_min=config.theta_min, noise_std=config.noise_std)
+        body = config.observed_body()
+        t, th = load_series(config.observed_path, trial=config.observed_trial, body=body)
+        keys = ("theta_min", "mass", "length", "noise_std")
+        return as_demonstration(t, th, **{k: getattr(body, k) for k in keys})
     return config.demonstration(config.demo_goal, child_seed(config.seed, "demo"))
 
 
@@ -116,7 +128,7 @@ def main(config: Config, run: RunDir) -> dict:
     import torch
 
     from goalbayes.diagnostics import compare, to_inference_data
-    from goalbayes.models.goal import build_likelihood_table, infer_goal
+    from goalbayes.models.goal import infer_goal
 
     stages: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -124,17 +136,11 @@ def main(config: Config, run: RunDir) -> dict:
     body = demo.body.replace(mass=config.imitator_mass, length=config.imitator_length)
     stages["demonstration"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    table = build_likelihood_table(
+    table = config.likelihood_table(
         demo,
+        child_seed(config.seed, "candidates"),
         body=body,
-        axes={"G": config.goals},
-        num_trials=config.num_trials,
-        duration=config.candidate_duration,
-        transient=config.transient,
-        embedding_lags=config.embedding_lags,
         max_components=config.max_components,
-        tempering=config.tempering,
-        seed=child_seed(config.seed, "candidates"),
     )
     stages["likelihood_table"] = time.perf_counter() - t0
     t0 = time.perf_counter()

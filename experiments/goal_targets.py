@@ -16,62 +16,43 @@ import sys
 
 import numpy as np
 
-from goalbayes.workflow import (
-    ConfigError,
-    DemonstrationConfig,
-    RunDir,
-    child_seed,
-    regular_grid,
-    script_main,
-)
+from goalbayes.models.settings import GoalEngineConfig
+from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 
 NAME = "goal_targets"
 DESCRIPTION = "P(G < theta_min) for goal-failed vs goal-achieved demonstrations over seeds"
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(DemonstrationConfig):
-    """Target-check settings (defaults as in experiments/goal_posterior.py)."""
+class Config(GoalEngineConfig):
+    """Target-check settings (defaults as in experiments/goal_posterior.py).
 
-    goal_step: float = 0.05
-    goal_max: float = 0.9
-    num_trials: int = 8
-    candidate_duration: float = 60.0
-    embedding_lags: int = 5
-    tempering: float = 1.0  # 1 = the stated model (no tempering)
+    Attributes:
+        num_seeds: Demonstration seeds per demonstrator (``seed``, ``seed + 1``, ...).
+        engines: Engines compared; grid and any of importance, svi.
+    """
+
+    SMOKE = {
+        "duration": 25.0,
+        "transient": 5.0,
+        "goal_step": 0.3,
+        "num_trials": 2,
+        "candidate_duration": 20.0,
+        "num_seeds": 1,
+        "engines": ("grid", "importance"),
+        "num_samples": 300,
+    }
+
     num_seeds: int = 10
     engines: tuple[str, ...] = ("grid", "importance", "svi")
-    num_samples: int = 2000
-    seed: int = 10000  # held out: demonstration seeds 10000.. (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if self.theta_min <= 0:
-            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
         if self.num_seeds < 1:
             raise ConfigError("num_seeds must be >= 1")
-        if isinstance(self.tempering, str) or not 0 < self.tempering <= 1:
-            raise ConfigError(f"tempering must be in (0, 1], got {self.tempering!r}")
         bad = sorted(set(self.engines) - {"grid", "importance", "svi"})
         if bad or "grid" not in self.engines:
             raise ConfigError(f"engines must include grid and be among grid/importance/svi: {bad}")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            duration=25.0,
-            transient=5.0,
-            goal_step=0.3,
-            num_trials=2,
-            candidate_duration=20.0,
-            num_seeds=1,
-            engines=("grid", "importance"),
-            num_samples=300,
-        )
-
-    @property
-    def goals(self) -> np.ndarray:
-        return regular_grid(self.goal_step, self.goal_max)
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -81,23 +62,14 @@ def main(config: Config, run: RunDir) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from goalbayes.models.goal import build_likelihood_table, infer_goal
+    from goalbayes.models.goal import infer_goal
 
     tm = config.theta_min
     rows = []
-    for kind, goal in (("goal_failed", config.goal_failed), ("goal_achieved", tm)):
+    for kind, goal in config.demonstrated_goals.items():
         for s in range(config.num_seeds):
             demo = config.demonstration(goal, child_seed(config.seed + s, "demo"))
-            tab = build_likelihood_table(
-                demo,
-                axes={"G": config.goals},
-                num_trials=config.num_trials,
-                duration=config.candidate_duration,
-                transient=config.transient,
-                embedding_lags=config.embedding_lags,
-                tempering=config.tempering,
-                seed=child_seed(config.seed + s, "candidates"),
-            )
+            tab = config.likelihood_table(demo, child_seed(config.seed + s, "candidates"))
             row = {"kind": kind, "seed": s, "tempering": tab.tempering}
             fine = infer_goal(demo, table=tab.refine(10))
             row["p_below_grid_fine"] = fine.prob_below(tm - 1e-9)

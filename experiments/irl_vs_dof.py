@@ -22,14 +22,8 @@ import numpy as np
 
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.irl import irl_goal_posterior
-from goalbayes.workflow import (
-    ConfigError,
-    DemonstrationConfig,
-    RunDir,
-    child_seed,
-    regular_grid,
-    script_main,
-)
+from goalbayes.models.settings import GoalGridConfig
+from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 from goalbayes.workflow.files import write_table
 
 NAME = "irl_vs_dof"
@@ -37,41 +31,35 @@ DESCRIPTION = "Bayesian IRL vs the DoF goal model: P(G < theta_min) and posterio
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(DemonstrationConfig):
-    """Settings of the side-by-side comparison."""
+class Config(GoalGridConfig):
+    """Settings of the side-by-side comparison.
+
+    Attributes:
+        demo_seeds: Demonstration seeds, one column of the figure each.
+        dof_num_trials: Candidate actions per goal of the DoF model (>= 1; the other
+            settings of its likelihood table are those of ``infer_goal``).
+        irl_tiles: Tiles per axis of the IRL model's state space (>= 4).
+    """
+
+    SMOKE = {
+        "duration": 30.0,
+        "transient": 5.0,
+        "demo_seeds": (1,),
+        "goal_step": 0.3,
+        "dof_num_trials": 2,
+        "irl_tiles": 16,
+    }
 
     demo_seeds: tuple[int, ...] = (1, 2, 3)
-    goal_step: float = 0.05
-    goal_max: float = 0.9
     dof_num_trials: int = 8
     irl_tiles: int = 64
-    seed: int = 10000  # held out (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if self.theta_min <= 0:
-            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
         if not self.demo_seeds:
             raise ConfigError("demo_seeds must not be empty")
-        if self.goal_step <= 0 or self.goal_max <= 0:
-            raise ConfigError("goal_step and goal_max must be > 0")
         if self.dof_num_trials < 1 or self.irl_tiles < 4:
             raise ConfigError("dof_num_trials must be >= 1 and irl_tiles >= 4")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            duration=30.0,
-            transient=5.0,
-            demo_seeds=(1,),
-            goal_step=0.3,
-            dof_num_trials=2,
-            irl_tiles=16,
-        )
-
-    @property
-    def grid(self) -> np.ndarray:
-        return regular_grid(self.goal_step, self.goal_max)
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -81,9 +69,9 @@ def main(config: Config, run: RunDir) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    grid = config.grid
+    grid = config.goals
     tm = config.theta_min
-    demos = {"goal_failed": config.goal_failed, "goal_achieved": config.goal_achieved}
+    demos = config.demonstrated_goals
     rows, records = [], []
     fig, axes = plt.subplots(
         len(demos),

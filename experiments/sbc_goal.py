@@ -17,15 +17,8 @@ import sys
 
 import numpy as np
 
-from goalbayes.workflow import (
-    ConfigError,
-    DemonstrationConfig,
-    RunDir,
-    child_seed,
-    numpy_rng,
-    regular_grid,
-    script_main,
-)
+from goalbayes.models.settings import GoalTableConfig
+from goalbayes.workflow import ConfigError, RunDir, child_seed, numpy_rng, script_main
 
 NAME = "sbc_goal"
 DESCRIPTION = (
@@ -34,48 +27,40 @@ DESCRIPTION = (
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(DemonstrationConfig):
-    """SBC settings: a small grid and short simulations so that replicates are cheap."""
+class Config(GoalTableConfig):
+    """SBC settings: a small grid and short simulations so that replicates are cheap.
+
+    Attributes:
+        num_replicates: SBC replicates (true goals drawn from the uniform prior, >= 2).
+        num_bins: Rank bins of the uniformity tests (>= 2).
+        taus: Tempering exponents in (0, 1]; 1 is the stated model, the others a
+            sensitivity analysis on the same replicates.
+    """
+
+    SMOKE = {
+        "duration": 20.0,
+        "transient": 5.0,
+        "goal_step": 0.45,
+        "num_trials": 2,
+        "candidate_duration": 15.0,
+        "num_replicates": 2,
+        "num_bins": 2,
+        "taus": (1.0,),
+    }
 
     goal_step: float = 0.1
-    goal_max: float = 0.9
     num_trials: int = 6
     candidate_duration: float = 40.0
-    embedding_lags: int = 5
     num_replicates: int = 200
     num_bins: int = 5
     taus: tuple[float, ...] = (1.0, 0.3, 0.1)
-    seed: int = 10000  # held out (docs/seeds.md)
 
     def validate(self) -> None:
         super().validate()
-        if self.theta_min <= 0:
-            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
         if self.num_replicates < 2 or self.num_bins < 2:
             raise ConfigError("num_replicates and num_bins must be >= 2")
-        if self.goal_step <= 0 or self.goal_max <= 0:
-            raise ConfigError("goal_step and goal_max must be > 0")
         if any(not 0 < t <= 1 for t in self.taus):
             raise ConfigError(f"taus must lie in (0, 1], got {self.taus}")
-        if self.num_trials < 1 or self.candidate_duration <= self.transient:
-            raise ConfigError("need num_trials >= 1 and candidate_duration > transient")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            duration=20.0,
-            transient=5.0,
-            goal_step=0.45,
-            num_trials=2,
-            candidate_duration=15.0,
-            num_replicates=2,
-            num_bins=2,
-            taus=(1.0,),
-        )
-
-    @property
-    def goals(self) -> np.ndarray:
-        return regular_grid(self.goal_step, self.goal_max)
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -90,7 +75,7 @@ def main(config: Config, run: RunDir) -> dict:
     import matplotlib.pyplot as plt
 
     from goalbayes.diagnostics import sbc
-    from goalbayes.models.goal import build_likelihood_table, infer_goal
+    from goalbayes.models.goal import infer_goal
 
     goals = config.goals
     rng = numpy_rng(config.seed, "sbc")
@@ -103,15 +88,7 @@ def main(config: Config, run: RunDir) -> dict:
     def infer_at(tau: float):
         def infer(demo, r: int):
             if r not in tables:
-                tables[r] = build_likelihood_table(
-                    demo,
-                    axes={"G": goals},
-                    num_trials=config.num_trials,
-                    duration=config.candidate_duration,
-                    transient=config.transient,
-                    embedding_lags=config.embedding_lags,
-                    seed=child_seed(config.seed, "candidates", r),
-                )
+                tables[r] = config.likelihood_table(demo, child_seed(config.seed, "candidates", r))
             return infer_goal(demo, table=tables[r].with_tempering(tau))
 
         return infer

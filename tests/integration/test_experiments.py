@@ -227,6 +227,63 @@ def test_fig13_irl(smoke_run):
     assert s["argmax_near_bound"] and goal["rank"] > 100
 
 
+GOAL_EXPERIMENTS = ("goal_posterior", "goal_targets", "sbc_goal", "irl_vs_dof")
+
+
+@pytest.mark.parametrize("name", GOAL_EXPERIMENTS)
+def test_goal_experiments_share_the_goal_settings(name):
+    from goalbayes.models.settings import GoalGridConfig
+    from goalbayes.workflow import ConfigError
+
+    config = experiments.load(name).Config()
+    assert isinstance(config, GoalGridConfig) and config.seed == 10000
+    smoke = config.smoke()
+    assert {k: getattr(smoke, k) for k in config.SMOKE} == dict(config.SMOKE)
+    assert smoke.goals[0] == 0.0 and smoke.goals[-1] <= smoke.goal_max + 1e-9
+    with pytest.raises(ConfigError, match="goal_step"):
+        config.replace(goal_step=0.0)
+    if config.NEEDS_BOUND:  # goal-failed (G = 0) vs goal-achieved (G = theta_min)
+        assert config.demonstrated_goals == {"goal_failed": 0.0, "goal_achieved": config.theta_min}
+        with pytest.raises(ConfigError, match="theta_min"):
+            config.replace(theta_min=0.0)
+    else:  # a user's series may come from a body without a bound
+        assert config.replace(theta_min=0.0).theta_min == 0.0
+
+
+def test_goal_table_settings_reach_the_table():
+    config = experiments.load("goal_targets").Config().smoke().replace(tempering=0.5)
+    demo = config.demonstration(config.goal_failed, seed=3)
+    table = config.likelihood_table(demo, seed=4)
+    assert np.array_equal(table.axes["G"], config.goals) and table.tempering == 0.5
+    want = {
+        "num_trials": config.num_trials,
+        "duration": config.candidate_duration,
+        "transient": config.transient,
+        "embedding_lags": config.embedding_lags,
+        "candidate_seed": 4,
+    }
+    assert {k: table.info[k] for k in want} == want
+
+
+def test_goal_posterior_reads_the_observed_body(tmp_path):
+    module = experiments.load("goal_posterior")
+    base = module.Config().smoke()
+    body = base.demo_body().replace(mass=2.0, length=0.5)
+    traj = base.demonstration(0.0, seed=5, num_trials=2, body=body)
+    path = tmp_path / "two_trials.npz"
+    np.savez(path, time=traj.time.numpy(), theta=traj.theta.numpy())
+    with pytest.raises(ValueError, match="trial"):  # two series: which one is ambiguous
+        base.replace(observed_path=str(path), observed_mass=2.0, observed_length=0.5)
+    config = base.replace(
+        observed_path=str(path), observed_mass=2.0, observed_length=0.5, observed_trial=1
+    )
+    demo = module.load_demonstration(config)
+    assert (demo.body.mass, demo.body.length, demo.body.theta_min) == (2.0, 0.5, base.theta_min)
+    assert np.allclose(demo.theta[0].numpy(), np.unwrap(traj.theta[1].numpy()))
+    with pytest.raises(ValueError, match="observed_mass"):
+        base.replace(observed_mass=0.0)
+
+
 def test_goal_posterior(smoke_run):
     run, s = smoke_run("goal_posterior")
     assert 0.0 <= s["p_goal_below_theta_min"] <= 1.0
@@ -236,8 +293,27 @@ def test_goal_posterior(smoke_run):
     assert s["grid"][0] <= lo <= s["posterior_mean"] <= hi <= s["grid"][-1]
     assert s["posterior_sd"] > 0 and finite(s["log_evidence"])
     assert s["n_observations"] >= 2 and s["n_symbols"] >= 1
-    assert len(s["comparison"]) == 2  # goal beyond vs within the bound
-    assert sum(c["weight"] for c in s["comparison"].values()) == pytest.approx(1.0)
+    # the grid engine: P(G < theta_min) is the posterior mass on the goals below the bound
+    below = [p for g, p in zip(s["grid"], s["grid_posterior"], strict=True) if g < s["theta_min"]]
+    assert s["p_goal_below_theta_min"] == pytest.approx(sum(below))
+    assert 1.0 <= s["effective_grid_points"] <= len(s["grid"])
+    # the stated model (no tempering); tau = 1 of the sensitivity analysis reproduces it
+    assert s["tempering"] == 1.0 and 0.0 < s["implied_tempering"] <= 1.0
+    sens = s["tempering_sensitivity"]
+    assert set(sens) == {"0.05", "0.1", "0.2", "0.5", "1"}
+    assert all(0.0 <= p <= 1.0 for p in sens.values())
+    assert sens["1"] == pytest.approx(s["p_goal_below_theta_min"])
+    # the two hypotheses on the same observations, ranked by exact grid LOO
+    cmp = s["comparison"]
+    assert set(cmp) == {"goal_in_infeasible_region", "goal_feasible"}
+    assert sorted(c["rank"] for c in cmp.values()) == [0, 1]
+    assert sum(c["weight"] for c in cmp.values()) == pytest.approx(1.0)
+    best = min(cmp, key=lambda name: cmp[name]["rank"])
+    other = next(name for name in cmp if name != best)
+    assert cmp[best]["elpd_diff"] == 0.0 and cmp[other]["elpd_diff"] >= 0.0
+    assert cmp[best]["elpd_loo"] >= cmp[other]["elpd_loo"]
+    # the goal-failed demonstration: the infeasible-region hypothesis explains it better
+    assert s["p_goal_below_theta_min"] > 0.5 and best == "goal_in_infeasible_region"
     for name in s["files"]:
         assert (run / name).exists(), name
 
@@ -250,6 +326,7 @@ def test_goal_targets(smoke_run):
         assert 0.0 <= rec["fraction_met"] <= 1.0 and rec["min"] <= rec["mean"] <= rec["max"]
     # the goal-failed demonstration puts more mass below the bound than the goal-achieved
     assert s["goal_failed"]["mean"] > s["goal_achieved"]["mean"]
+    assert all(r["tempering"] == 1.0 for r in s["rows"])  # the stated model
     agree = s["agreement_importance_vs_grid_fine"]
     assert 0.0 <= agree["max_abs_dp"] <= 1.0
 

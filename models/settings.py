@@ -1,0 +1,155 @@
+"""Settings shared by the goal-inference experiments (docs/science.md §3, §4.3).
+
+Three frozen config bases, each adding one layer to the demonstration settings of
+:class:`~goalbayes.workflow.DemonstrationConfig`:
+
+* :class:`GoalGridConfig` -- the grid of goals ``G = 0, goal_step, ..., goal_max`` and the
+  held-out root seed;
+* :class:`GoalTableConfig` -- the imitator's mental simulations behind the likelihood table
+  of :func:`goalbayes.models.goal.build_likelihood_table` (:meth:`GoalTableConfig
+  .likelihood_table` builds it);
+* :class:`GoalEngineConfig` -- the tempering exponent of that table and the sample count of
+  the sampling engines of :func:`goalbayes.models.goal.infer_goal`.
+
+Each experiment declares its seconds-long smoke variant as the class attribute ``SMOKE``
+(field -> value) instead of writing :meth:`~goalbayes.workflow.ExperimentConfig.smoke` again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from goalbayes.workflow import ConfigError, DemonstrationConfig, regular_grid
+
+if TYPE_CHECKING:
+    from goalbayes.models.goal_table import LikelihoodTable
+    from goalbayes.sim import Trajectory
+
+__all__ = ["GoalEngineConfig", "GoalGridConfig", "GoalTableConfig"]
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalGridConfig(DemonstrationConfig):
+    """The goal grid of an experiment that infers the goal G of a demonstration.
+
+    Class attributes (not config fields):
+        SMOKE: ``field -> value`` of the smoke variant returned by :meth:`smoke`.
+        NEEDS_BOUND: Whether the experiment compares goal-failed (G = 0) with goal-achieved
+            (G = theta_min) demonstrations, so that theta_min must be > 0.
+
+    Attributes:
+        goal_step: Spacing of the goal grid (rad, > 0).
+        goal_max: Largest goal of the grid (rad, in (0, pi)).
+        seed: Root seed of every random draw (held out: docs/seeds.md).
+    """
+
+    SMOKE: ClassVar[Mapping[str, Any]] = {}
+    NEEDS_BOUND: ClassVar[bool] = True
+
+    goal_step: float = 0.05
+    goal_max: float = 0.9
+    seed: int = 10000
+
+    def validate(self) -> None:
+        super().validate()
+        if self.NEEDS_BOUND and self.theta_min <= 0:
+            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
+        if self.goal_step <= 0 or not 0 < self.goal_max < math.pi:
+            raise ConfigError("goal_step must be > 0 and goal_max in (0, pi)")
+
+    def smoke(self) -> GoalGridConfig:
+        """The smoke variant: this config with the class's ``SMOKE`` values."""
+        return dataclasses.replace(self, **self.SMOKE)
+
+    @property
+    def goals(self) -> np.ndarray:
+        """The ``(n,)`` goal grid ``0, goal_step, ..., goal_max``."""
+        return regular_grid(self.goal_step, self.goal_max)
+
+    @property
+    def demonstrated_goals(self) -> dict[str, float]:
+        """``{"goal_failed": 0, "goal_achieved": theta_min}``: the two demonstrators' goals."""
+        return {"goal_failed": self.goal_failed, "goal_achieved": self.goal_achieved}
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalTableConfig(GoalGridConfig):
+    """The imitator's mental simulations behind the goal model's likelihood table.
+
+    Attributes:
+        num_trials: Simulated candidate actions per goal of the grid (>= 1).
+        candidate_duration: Seconds of each candidate action (> transient; the same
+            transient is dropped as from the demonstration).
+        embedding_lags: Delay-embedding lags of the symbolisation (>= 1).
+    """
+
+    num_trials: int = 8
+    candidate_duration: float = 60.0
+    embedding_lags: int = 5
+
+    def validate(self) -> None:
+        super().validate()
+        for name in ("num_trials", "embedding_lags"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.candidate_duration <= self.transient:
+            raise ConfigError("candidate_duration must exceed transient")
+
+    def likelihood_table(
+        self, demonstration: Trajectory, seed: int, **options: Any
+    ) -> LikelihoodTable:
+        """The likelihood table of ``demonstration`` over :attr:`goals`.
+
+        Args:
+            demonstration: One observed movement (a one-trial Trajectory, transient dropped).
+            seed: Seed of the candidate actions.
+            **options: Further keywords of :func:`goalbayes.models.goal.build_likelihood_table`
+                (``body``, ``max_components``, ``axes`` to replace ``{"G": goals}``, ...).
+
+        Returns:
+            A :class:`~goalbayes.models.goal_table.LikelihoodTable` over ``G`` (or ``axes``).
+        """
+        from goalbayes.models.goal import build_likelihood_table
+
+        options.setdefault("axes", {"G": self.goals})
+        return build_likelihood_table(
+            demonstration,
+            num_trials=self.num_trials,
+            duration=self.candidate_duration,
+            transient=self.transient,
+            embedding_lags=self.embedding_lags,
+            seed=seed,
+            **options,
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalEngineConfig(GoalTableConfig):
+    """The tempering of the likelihood table and the size of the sampling engines' output.
+
+    Attributes:
+        tempering: Exponent of the likelihood in (0, 1]; 1 is the stated model, < 1 only for
+            a sensitivity analysis.
+        num_samples: Posterior samples of the svi and importance engines (>= 1).
+    """
+
+    tempering: float = 1.0
+    num_samples: int = 2000
+
+    def validate(self) -> None:
+        super().validate()
+        if isinstance(self.tempering, str) or not 0 < self.tempering <= 1:
+            raise ConfigError(f"tempering must be in (0, 1], got {self.tempering!r}")
+        if self.num_samples < 1:
+            raise ConfigError(f"num_samples must be >= 1, got {self.num_samples}")
+
+    def likelihood_table(
+        self, demonstration: Trajectory, seed: int, **options: Any
+    ) -> LikelihoodTable:
+        """:meth:`GoalTableConfig.likelihood_table` tempered by :attr:`tempering`."""
+        return super().likelihood_table(demonstration, seed, tempering=self.tempering, **options)
