@@ -165,10 +165,25 @@ def psis_loo(idata: Any):
     return _az().loo(idata, pointwise=True)
 
 
-def _grid_parts(model: Any) -> tuple[np.ndarray, np.ndarray] | None:
+def _site_log_lik(model: Any, sites: Sequence[str] | None) -> np.ndarray:
+    """``(S, n_obs)``: the whole log-likelihood, or the sum of the named sites' parts."""
+    if sites is None:
+        return np.asarray(model.log_lik)
+    parts = getattr(model, "site_log_lik", {}) or {}
+    missing = [k for k in sites if k not in parts]
+    if missing:
+        raise ValueError(
+            f"the model has no observed site {missing[0]!r}; it has {sorted(parts) or 'none'}"
+        )
+    return sum(np.asarray(parts[k]) for k in sites)
+
+
+def _grid_parts(
+    model: Any, sites: Sequence[str] | None = None
+) -> tuple[np.ndarray, np.ndarray] | None:
     """``(weights (S,), log_lik (S, n_obs))`` of a grid posterior or a saved grid idata."""
     if getattr(model, "engine", None) == "grid" and hasattr(model, "log_lik"):
-        return np.asarray(model.weights), np.asarray(model.log_lik)
+        return np.asarray(model.weights), _site_log_lik(model, sites)
     const = getattr(model, "constant_data", None)
     if const is not None and hasattr(const, "data_vars"):
         if "atom_log_lik" in const and "grid_posterior" in const:
@@ -176,7 +191,7 @@ def _grid_parts(model: Any) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
-def exact_loo(posterior: Any, idata: Any | None = None):
+def exact_loo(posterior: Any, idata: Any | None = None, sites: Sequence[str] | None = None):
     """Exact leave-one-out of a grid posterior, as an ``arviz.ELPDData``.
 
     ``elpd_i = -logsumexp_g(log p(g | y) - ll_i(g))`` where ``ll_i(g)`` is the atom's
@@ -188,11 +203,14 @@ def exact_loo(posterior: Any, idata: Any | None = None):
         posterior: A grid posterior, or an InferenceData saved from one (it holds
             ``constant_data.atom_log_lik`` and ``grid_posterior``).
         idata: Its InferenceData, used for the ELPDData's layout (built if omitted).
+        sites: Score only these observed sites (their parts of the log-likelihood,
+            :attr:`~goalbayes.inference.GoalPosterior.site_log_lik`): the predictive
+            density of those observations of a left-out unit given everything else.
 
     Raises:
-        ValueError: if the input is not (from) a grid posterior.
+        ValueError: if the input is not (from) a grid posterior, or lacks a named site.
     """
-    parts = _grid_parts(posterior)
+    parts = _grid_parts(posterior, sites)
     if parts is None:
         raise ValueError(
             "exact LOO needs a grid posterior (engine='grid') or an InferenceData saved from "
@@ -236,12 +254,14 @@ def _observed(model: Any) -> dict[str, np.ndarray] | None:
     return None
 
 
-def _check_same_data(models: Mapping[str, Any]) -> None:
+def _check_same_data(models: Mapping[str, Any], keys: Sequence[str] | None = None) -> None:
     ref_name, ref = None, None
     for name, m in models.items():
         obs = _observed(m)
         if obs is None:
             continue
+        if keys is not None:
+            obs = {k: v for k, v in obs.items() if k in keys}
         if ref is None:
             ref_name, ref = name, obs
             continue
@@ -264,7 +284,7 @@ def _check_same_data(models: Mapping[str, Any]) -> None:
                 )
 
 
-def compare(models: Mapping[str, Any], *, exact: bool = True):
+def compare(models: Mapping[str, Any], *, exact: bool = True, sites: Sequence[str] | None = None):
     """``az.compare`` of alternative models of the same observations.
 
     Args:
@@ -272,6 +292,10 @@ def compare(models: Mapping[str, Any], *, exact: bool = True):
             ``ELPDData``.
         exact: Use :func:`exact_loo` for grid posteriors and saved grid InferenceData
             (PSIS-LOO otherwise, with arviz' warnings shown).
+        sites: Compare on these observed sites only (every model must have them in its
+            ``site_log_lik``; grid posteriors, exact LOO): e.g. ``["transitions"]`` ranks
+            the DoF and the composite model by how well each predicts a left-out swing's
+            transition counts; only these sites' observed data must agree.
 
     Returns:
         The ``az.compare`` DataFrame (ranked by elpd_loo).
@@ -281,9 +305,14 @@ def compare(models: Mapping[str, Any], *, exact: bool = True):
             differ (names, shapes or values), or their numbers of observations do.
     """
     az = _az()
-    _check_same_data(models)
+    _check_same_data(models, sites)
     elpds = {}
     for name, m in models.items():
+        if sites is not None:
+            if getattr(m, "engine", None) != "grid":
+                raise ValueError(f"compare(sites=...) needs grid posteriors; {name!r} is not one")
+            elpds[name] = exact_loo(m, m.to_inference_data(predictive=False), sites)
+            continue
         grid = _grid_parts(m) is not None
         if hasattr(m, "engine"):
             idata = m.to_inference_data(predictive=False)

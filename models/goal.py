@@ -27,7 +27,7 @@ Pure: no I/O; imports only the engine.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -55,6 +55,7 @@ from goalbayes.models.goal_table import (
     observe_transitions,
     swing_observations,
 )
+from goalbayes.models.irl import irl_posterior
 from goalbayes.models.kinematic import (
     composite_model,
     composite_model_grid,
@@ -81,9 +82,11 @@ __all__ = [
 
 DTYPE = torch.float64
 ENGINES = ("grid", "svi", "importance")
-MODELS = ("dof", "kinematic", "composite")
+MODELS = ("dof", "kinematic", "composite", "irl")
 OBSERVATION_NAMES = {"dof": "transitions", "kinematic": "turning_points", "composite": "swings"}
 OBSERVATION_SITE = "transitions"
+#: Default refinement of the G grid for the turning-point models (see ``infer_goal``).
+KINEMATIC_REFINE = 10
 
 
 # --------------------------------------------------------------------------- programs
@@ -191,7 +194,7 @@ def infer_goal(
     demonstration: Trajectory,
     *,
     body: Pendulum | None = None,
-    model: str = "dof",
+    model: str | Callable[..., Any] = "dof",
     prior: Any = None,
     engine: str = "grid",
     grid: Mapping[str, Sequence[float]] | Sequence[float] | None = None,
@@ -200,6 +203,7 @@ def infer_goal(
     table: LikelihoodTable | None = None,
     svi_steps: int = 600,
     trial: int | None = None,
+    refine: int | None = None,
     **table_kwargs: Any,
 ) -> GoalPosterior:
     """Posterior over the goal G (and latent body axes) behind a demonstration.
@@ -213,8 +217,21 @@ def infer_goal(
         model: ``"dof"`` (the DoF-dynamics goal model of this module, the default;
             ``"default"`` is accepted as its old name), ``"kinematic"`` (turning points of
             the swings) or ``"composite"`` (both observations of the same swings), see
-            :mod:`goalbayes.models.kinematic`; these two add the barrier ``theta_min`` to
-            the default grid.
+            :mod:`goalbayes.models.kinematic` (these two add the barrier ``theta_min`` to
+            the default grid); ``"irl"``, the Bayesian IRL model of
+            :mod:`goalbayes.models.irl` (grid engine only; ``table_kwargs`` go to
+            :func:`~goalbayes.models.irl.goal_log_likelihood`, e.g. ``tiles=(32, 32)``);
+            or a user's Pyro program, called as ``model(demonstration, **table_kwargs)``,
+            that follows this convention: its goal latent is the site ``"G"`` (other
+            latents are allowed and are kept as atoms); its observations are observed
+            sites (``pyro.sample(..., obs=...)`` or ``pyro.factor``) inside
+            ``pyro.plate(goalbayes.inference.OBS_PLATE, n_obs)`` (``"observations"``, at
+            plate dim -1), whose per-element log-probabilities are the per-observation
+            log-likelihoods of LOO; for ``engine="grid"`` every latent is discrete and
+            enumerable (``infer={"enumerate": "parallel", "values": grid}`` gives the grid
+            values), for ``"svi"`` / ``"importance"`` continuous (``"svi"``: a
+            likelihood differentiable in them). The program holds its own priors and
+            grid, so ``prior``, ``grid`` and ``table`` are refused with it.
         prior: Prior of G: ``None``/``"uniform"``, a distribution (see
             :func:`~goalbayes.models.priors.check_prior`), or ``name -> prior``.
         engine: ``"grid"`` (exact enumeration), ``"svi"`` or ``"importance"``.
@@ -226,6 +243,12 @@ def infer_goal(
         table: A precomputed :class:`LikelihoodTable` (skips simulation).
         svi_steps: SVI optimisation steps (>= 1).
         trial: Which trial of a multi-trial demonstration to use.
+        refine: Grid engine: enumerate the table refined ``refine`` times along G
+            (:meth:`~goalbayes.models.goal_table.LikelihoodTable.refine`, a quadrature of
+            the continuous model). ``None``: 10 for ``"kinematic"`` / ``"composite"``
+            (a swing's turning point locates G to a few mrad, so on the 0.05-rad grid an
+            off-grid goal collapsed onto its nearest grid point, its 90 % interval one
+            point wide) and 1 for ``"dof"``.
         **table_kwargs: Passed to :func:`build_likelihood_table` (num_trials,
             embedding_lags, duration, tempering, ...).
 
@@ -238,11 +261,34 @@ def infer_goal(
             multi-trial or NaN demonstration, or non-positive sample/step counts.
     """
     check_choice("engine", engine, ENGINES, caller="infer_goal")
-    model = "dof" if model == "default" else model
-    check_choice("model", model, MODELS, caller="infer_goal")
+    if not callable(model):
+        model = "dof" if model == "default" else model
+        check_choice("model", model, MODELS, caller="infer_goal")
     num_samples = check_int("num_samples", num_samples, min=1, caller="infer_goal")
     svi_steps = check_int("svi_steps", svi_steps, min=1, caller="infer_goal")
     demonstration = one_trial(demonstration, trial, what="demonstration")
+    if callable(model) or model == "irl":
+        name = "irl" if model == "irl" else getattr(model, "__name__", "user model")
+        given = {"table": table}
+        given |= {"prior": prior, "grid": grid} if callable(model) else {"body": body}
+        refused = sorted(k for k, v in given.items() if v is not None)
+        if refused:
+            raise ValueError(f"model {name!r} does not take {', '.join(refused)}")
+    if model == "irl":
+        if engine != "grid":
+            raise ValueError(
+                f"model 'irl' needs engine='grid' (discrete nuisance latents, a tabulated "
+                f"likelihood), got {engine!r}"
+            )
+        if isinstance(grid, Mapping) and set(grid) - {"G"}:
+            raise ValueError("model 'irl' has only the latent axis G")
+        g = _goal_axes(grid, prior)["G"]
+        p = None if prior is None else grid_prior_probs(check_prior(prior, "G", g), "G", g)
+        return irl_posterior(demonstration, g, prior=p, seed=seed, **table_kwargs)
+    if callable(model):
+        return _infer_user_model(
+            model, demonstration, body, engine, num_samples, svi_steps, seed, table_kwargs
+        )
     priors_in: dict[str, Any] = dict(prior) if isinstance(prior, Mapping) else {"G": prior}
     axes = _goal_axes(grid, priors_in.get("G"))
     imitator = demonstration.body if body is None else body
@@ -259,6 +305,11 @@ def infer_goal(
         table = build_likelihood_table(
             demonstration, body=body, axes=axes, seed=seed, **table_kwargs
         )
+    if refine is None:
+        refine = 1 if model == "dof" or engine != "grid" else KINEMATIC_REFINE
+    refine = check_int("refine", refine, min=1, caller="infer_goal")
+    if refine > 1:
+        table = table.refine(refine)
     priors = {name: check_prior(priors_in.get(name), name, g) for name, g in table.axes.items()}
     programs = {
         "dof": (goal_model_grid, goal_model),
@@ -270,9 +321,12 @@ def infer_goal(
         post = enumerate_posterior(programs[0], table, probs, target="G")
         # the DoF plate's terms are the Polya-urn sequence (they sum to the exact joint);
         # exact LOO needs each swing given all the others, which the table holds
-        kin = table.tempering * table.kinematic.log_lik()
-        loo = {"dof": table.tempered(), "kinematic": kin, "composite": table.tempered() + kin}
-        post.log_lik = loo[model].reshape(-1, table.n_obs)
+        hit, apex = (table.tempering * x for x in table.kinematic.log_lik_parts())
+        parts = {"transitions": table.tempered(), "hit": hit, "apex": apex}
+        used = {"dof": ["transitions"], "kinematic": ["hit", "apex"]}
+        used["composite"] = used["dof"] + used["kinematic"]
+        post.site_log_lik = {k: parts[k].reshape(-1, table.n_obs) for k in used[model]}
+        post.log_lik = sum(post.site_log_lik.values())
     else:
         for name, p in priors.items():
             if isinstance(p, torch.distributions.Categorical):
@@ -303,6 +357,34 @@ def infer_goal(
     if model != "dof":
         post.observed |= {"apex": table.kinematic.apex, "hit": table.kinematic.hit.astype(np.int64)}
     post.predictive = _predictive_fn(demonstration, table, imitator)
+    return post
+
+
+def _infer_user_model(
+    program: Callable[..., Any],
+    demonstration: Trajectory,
+    body: Pendulum | None,
+    engine: str,
+    num_samples: int,
+    svi_steps: int,
+    seed: int,
+    kwargs: Mapping[str, Any],
+) -> GoalPosterior:
+    """A user's Pyro program (see :func:`infer_goal`) through the requested engine."""
+    if engine == "grid":
+        post = enumerate_posterior(program, demonstration, target="G", **kwargs)
+    elif engine == "svi":
+        post = svi_posterior(
+            program, demonstration, num_steps=svi_steps, num_samples=num_samples,
+            seed=seed, target="G", **kwargs,
+        )  # fmt: skip
+    else:
+        post = importance_posterior(
+            program, demonstration, num_samples=num_samples, seed=seed, target="G", **kwargs
+        )
+    tm = float((demonstration.body if body is None else body).theta_min)
+    post.infeasible = lambda v: np.asarray(v["G"]) < np.asarray(v.get("theta_min", tm)) - 1e-9
+    post.settings.update(engine=engine, model=getattr(program, "__name__", "user model"))
     return post
 
 

@@ -99,7 +99,9 @@ def grid_sites(table: LikelihoodTable, priors: Mapping[str, torch.Tensor]) -> tu
     return tuple(
         pyro.sample(
             name,
-            dist.Categorical(priors[name]),
+            # logits, not probs: Categorical(probs) floors a zero prior mass at float eps,
+            # which a likelihood ratio of 1e30 then turns back into posterior mass.
+            dist.Categorical(logits=torch.log(priors[name])),
             infer={"enumerate": "parallel", "values": torch.as_tensor(grid, dtype=DTYPE)},
         )
         for name, grid in table.axes.items()
@@ -310,21 +312,32 @@ class LikelihoodTable:
         fine = np.unique(np.concatenate([np.linspace(a, b, factor + 1) for a, b in pairs]))
         fine = fine if len(g) > 1 else g
         a = list(self.axes).index(axis)
-        moved = np.moveaxis(self.concentration, a, -1)
-        flat = moved.reshape(-1, len(g))
-        out = np.stack([np.interp(fine, g, row) for row in flat]).reshape(moved.shape[:-1] + (-1,))
-        conc = np.moveaxis(out, -1, a)
+        # never interpolate across the barrier, where the movement changes qualitatively:
+        # each side from its own grid points (held constant up to the barrier)
+        tm = self.info.get("body", {}).get("theta_min")
+        split = axis == "G" and "theta_min" not in self.axes and tm is not None
+
+        def interp(row: np.ndarray) -> np.ndarray:
+            if not split:
+                return np.interp(fine, g, row)
+            out = np.empty(len(fine))
+            below, fine_below = g < tm - 1e-9, fine < tm - 1e-9
+            for side, at in ((below, fine_below), (~below, ~fine_below)):
+                if side.any() and at.any():
+                    out[at] = np.interp(fine[at], g[side], row[side])
+            return out
+
+        def fine_of(x: np.ndarray) -> np.ndarray:
+            mv = np.moveaxis(x, a, -1)
+            out = np.stack([interp(row) for row in mv.reshape(-1, len(g))])
+            return np.moveaxis(out.reshape(mv.shape[:-1] + (-1,)), -1, a)
+
+        conc = fine_of(self.concentration)
         axes = dict(self.axes)
         axes[axis] = fine
         ll = dm_log_lik(conc, self.observation_counts)
         kin = self.kinematic
         if kin is not None:
-
-            def fine_of(x: np.ndarray) -> np.ndarray:
-                mv = np.moveaxis(x, a, -1).reshape(-1, len(g))
-                out = np.stack([np.interp(fine, g, row) for row in mv])
-                return np.moveaxis(out.reshape(np.moveaxis(x, a, -1).shape[:-1] + (-1,)), -1, a)
-
             kin = KinematicTable(
                 fine_of(kin.hit_prob), fine_of(kin.mu), fine_of(kin.sd), kin.apex, kin.hit
             )

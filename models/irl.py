@@ -31,16 +31,21 @@ family parameterised by a goal angle ``G``::
   the control torque averaged over the following ``every`` steps, rounded to the nearest
   action level (:func:`goalbayes.irl.observed_state_actions`).
 
-The posterior is exact: every latent is a finite grid, so :func:`irl_goal_posterior`
-sums the table of log-likelihoods, and the Pyro program :func:`bayesian_irl_model`
-(whose sites Pyro's parallel enumeration marginalises, see
-:func:`enumerated_goal_posterior`) gives the same numbers.
+The posterior is exact: every latent is a finite grid. :func:`irl_posterior` (what
+``infer_goal(demo, model="irl")`` runs) enumerates the Pyro program :func:`irl_model_grid`,
+whose factor sits in the observation plate (one term per state-action pair, for exact LOO),
+and returns the one posterior class of every model,
+:class:`~goalbayes.inference.GoalPosterior`. :func:`irl_goal_posterior` sums the table of
+log-likelihoods directly and :func:`enumerated_goal_posterior` enumerates
+:func:`bayesian_irl_model`: two independent routes to the same numbers (tested), kept for
+callers of the older :class:`IRLGoalPosterior`.
 
 Pure: no I/O; imports only the engine.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,8 +55,10 @@ import pyro.distributions as dist
 import torch
 from pyro import poutine
 from pyro.infer import config_enumerate
+from pyro.ops.indexing import Vindex
 
 from goalbayes._validation import check_real
+from goalbayes.inference import OBS_PLATE, GoalPosterior, enumerate_posterior
 from goalbayes.irl import (
     TabularMDP,
     TileCoding,
@@ -72,6 +79,8 @@ __all__ = [
     "goal_log_likelihood",
     "goal_reward",
     "irl_goal_posterior",
+    "irl_model_grid",
+    "irl_posterior",
     "pairs_log_likelihood",
     "policy_log_probs",
 ]
@@ -160,6 +169,9 @@ class IRLEvidence:
         theta_min: The demonstration body's bound.
         mdp: The :class:`~goalbayes.irl.TabularMDP` used.
         sweeps: Value-iteration sweeps.
+        pair_log_likelihood: ``(K, B, L, N)`` per-pair ``log pi(a_k | s_k)`` (when asked
+            for with ``pointwise=True``; None otherwise).
+        states, actions: ``(N,)`` the observed tile and action indices.
     """
 
     grid: np.ndarray
@@ -170,6 +182,9 @@ class IRLEvidence:
     theta_min: float
     mdp: TabularMDP
     sweeps: int
+    pair_log_likelihood: np.ndarray | None = None
+    states: np.ndarray | None = None
+    actions: np.ndarray | None = None
 
 
 def goal_log_likelihood(
@@ -181,14 +196,9 @@ def goal_log_likelihood(
     discount: float = 0.98,
     concentration: float = 4.0,
     velocity_scale: float | None = 1.0,
-    tiles: tuple[int, int] = (64, 64),
     every: int = 3,
-    actions: Any = None,
-    num_actions: int = 9,
-    samples_per_tile: int = 32,
-    start_states: str = "uniform",
-    seed: int = 0,
-    mdp: TabularMDP | None = None,
+    pointwise: bool = False,
+    **mdp_options: Any,
 ) -> IRLEvidence:
     """The Boltzmann policy log-likelihood of a demonstration for every goal and nuisance.
 
@@ -202,16 +212,14 @@ def goal_log_likelihood(
             (0.03 s) is a horizon of about 1.5 s, one swing.
         concentration: ``kappa`` of :func:`goal_reward`.
         velocity_scale: ``s`` of :func:`goal_reward` (None: no velocity factor).
-        tiles: Tile counts (as in :func:`goalbayes.irl.fit_maxent_irl`).
         every: Observation subsampling and MDP step (simulator steps).
-        actions: ``(A,)`` torque levels; default ``num_actions`` levels over the observed
-            torque range (:func:`goalbayes.irl.default_actions`).
-        num_actions: Number of levels when ``actions`` is None.
-        samples_per_tile: Simulated start states per tile for the transitions.
-        start_states: ``"uniform"`` or ``"occupancy"`` (see
-            :func:`goalbayes.irl.fit_maxent_irl`).
-        seed: Seed of the simulated transitions.
-        mdp: A prebuilt MDP (with ``tiling`` and ``action_values``) to reuse.
+        pointwise: Also keep the ``(K, B, L, N)`` per-pair table (for the observation
+            plate of :func:`irl_model_grid` and exact LOO).
+        **mdp_options: Passed to :func:`goalbayes.irl.demonstration_mdp`: ``tiles``
+            (default ``(64, 64)``), ``actions`` (default ``num_actions`` levels over the
+            observed torque range), ``num_actions`` (9), ``samples_per_tile`` (32),
+            ``start_states`` (``"uniform"``), ``seed`` (0, the simulated transitions) and
+            ``mdp`` (a prebuilt MDP with ``tiling`` and ``action_values`` to reuse).
 
     Returns:
         An :class:`IRLEvidence`.
@@ -222,17 +230,7 @@ def goal_log_likelihood(
     if not isinstance(trajectory, Trajectory) or trajectory.batched:
         raise ValueError("trajectory must be an unbatched Trajectory (num_trials, steps)")
     theta_min = float(trajectory.body.theta_min)
-    mdp = demonstration_mdp(
-        trajectory,
-        tiles=tiles,
-        every=every,
-        actions=actions,
-        num_actions=num_actions,
-        samples_per_tile=samples_per_tile,
-        start_states=start_states,
-        seed=seed,
-        mdp=mdp,
-    )
+    mdp = demonstration_mdp(trajectory, every=every, **mdp_options)
     if mdp.action_values is None:
         raise ValueError("mdp must carry a tiling and action_values")
     acts = np.asarray(mdp.action_values)
@@ -248,6 +246,7 @@ def goal_log_likelihood(
         discount=discount,
         concentration=concentration,
         velocity_scale=velocity_scale,
+        pointwise=pointwise,
     )
 
 
@@ -281,6 +280,7 @@ def pairs_log_likelihood(
     discount: float = 0.98,
     concentration: float = 4.0,
     velocity_scale: float | None = 1.0,
+    pointwise: bool = False,
 ) -> IRLEvidence:
     """The log-likelihood table of given (tile, action index) pairs on a pendulum MDP.
 
@@ -291,6 +291,7 @@ def pairs_log_likelihood(
         grid, rationality, action_prior, discount, concentration, velocity_scale: As in
             :func:`goal_log_likelihood`.
         theta_min: The bound used to normalise the rewards.
+        pointwise: Also keep the ``(K, B, L, N)`` per-pair log-likelihoods.
 
     Returns:
         An :class:`IRLEvidence`.
@@ -322,10 +323,13 @@ def pairs_log_likelihood(
     qs = q[:, s_obs, :]  # (K, N, A)
     n = s_obs.size
     table = np.empty((g.size, betas.size, lambdas.size))
+    pairs = np.empty((g.size, betas.size, lambdas.size, n)) if pointwise else None
     for i, beta in enumerate(betas):
         for j, lam in enumerate(lambdas):
-            logp = policy_log_probs(qs, acts, float(beta), float(lam))
-            table[:, i, j] = logp[:, np.arange(n), a_obs].sum(axis=1)
+            logp = policy_log_probs(qs, acts, float(beta), float(lam))[:, np.arange(n), a_obs]
+            table[:, i, j] = logp.sum(axis=1)
+            if pairs is not None:
+                pairs[:, i, j] = logp
     return IRLEvidence(
         grid=g,
         rationality=betas,
@@ -335,6 +339,9 @@ def pairs_log_likelihood(
         theta_min=float(theta_min),
         mdp=mdp,
         sweeps=int(sweeps),
+        pair_log_likelihood=pairs,
+        states=s_obs,
+        actions=a_obs,
     )
 
 
@@ -358,11 +365,82 @@ def bayesian_irl_model(evidence: IRLEvidence, prior: Any = None) -> torch.Tensor
     k, b, l_ = evidence.log_likelihood.shape
     table = torch.as_tensor(evidence.log_likelihood, dtype=torch.float64)
     probs = torch.as_tensor(_prior(prior, k), dtype=torch.float64)
-    g = pyro.sample("G", dist.Categorical(probs=probs))
+    g = pyro.sample("G", dist.Categorical(logits=torch.log(probs)))  # zero mass stays zero
     beta = pyro.sample("rationality", dist.Categorical(logits=torch.zeros(b, dtype=torch.float64)))
     lam = pyro.sample("action_prior", dist.Categorical(logits=torch.zeros(l_, dtype=torch.float64)))
     pyro.factor("policy_likelihood", table[g, beta, lam])
     return g
+
+
+def irl_model_grid(evidence: IRLEvidence, priors: Mapping[str, torch.Tensor]) -> None:
+    """Bayesian IRL as a grid program with an observation plate (``infer_goal(model="irl")``).
+
+    Sites: ``"G"``, ``"rationality"`` and ``"action_prior"``, enumerated ``Categorical``
+    sites (``infer`` carries their grid values; ``priors[name]`` their probabilities); in
+    ``pyro.plate(OBS_PLATE, N)`` the factor ``"policy_likelihood"``, ``log pi(a_k | s_k)``
+    of every observed state-action pair (the per-observation terms of exact LOO).
+
+    Args:
+        evidence: An :class:`IRLEvidence` with ``pair_log_likelihood`` (``pointwise=True``).
+        priors: ``name -> (n,)`` probabilities of the three axes.
+    """
+    if evidence.pair_log_likelihood is None:
+        raise ValueError("the evidence has no per-pair table; build it with pointwise=True")
+    table = torch.as_tensor(evidence.pair_log_likelihood, dtype=torch.float64)
+    grids = {"G": evidence.grid, "rationality": evidence.rationality}
+    grids["action_prior"] = evidence.action_prior
+    idx = [
+        pyro.sample(
+            name,
+            dist.Categorical(logits=torch.log(priors[name])),  # zero prior mass stays zero
+            infer={"enumerate": "parallel", "values": torch.as_tensor(grid)},
+        )
+        for name, grid in grids.items()
+    ]
+    n = table.shape[-1]
+    with pyro.plate(OBS_PLATE, n):
+        pyro.factor("policy_likelihood", Vindex(table)[(*idx, torch.arange(n))])
+
+
+def irl_posterior(
+    trajectory: Trajectory,
+    grid: Any = DEFAULT_GRID,
+    *,
+    prior: Any = None,
+    seed: int = 0,
+    **kwargs: Any,
+) -> GoalPosterior:
+    """The Bayesian-IRL posterior as a :class:`~goalbayes.inference.GoalPosterior`.
+
+    Exact enumeration of :func:`irl_model_grid` (the same numbers as
+    :func:`irl_goal_posterior`); atoms are the ``(G, rationality, action_prior)`` grid,
+    the target ``G``; ``prob_infeasible()`` is ``P(G < theta_min)`` of the demonstration's
+    body; per-pair log-likelihoods for exact LOO.
+
+    Args:
+        trajectory: A one-trial demonstration with its control torque.
+        grid: ``(K,)`` candidate goals.
+        prior: ``(K,)`` prior probabilities over ``grid`` (default uniform).
+        seed: Seed of the MDP's simulated transitions.
+        **kwargs: Passed to :func:`goal_log_likelihood`.
+    """
+    kwargs.setdefault("seed", seed)
+    ev = goal_log_likelihood(trajectory, grid, pointwise=True, **kwargs)
+    uniform = {
+        "rationality": torch.full((ev.rationality.size,), 1.0 / ev.rationality.size),
+        "action_prior": torch.full((ev.action_prior.size,), 1.0 / ev.action_prior.size),
+    }
+    priors = {"G": torch.as_tensor(_prior(prior, ev.grid.size)), **uniform}
+    post = enumerate_posterior(irl_model_grid, ev, priors, target="G")
+    tm = ev.theta_min
+    post.infeasible = lambda v: np.asarray(v["G"]) < tm - 1e-9
+    post.observed = {"states": ev.states, "actions": ev.actions}
+    post.settings.update(
+        {"model": "irl", "observation_site": "policy_likelihood", "num_pairs": ev.num_pairs}
+        | {"theta_min": tm, "sweeps": ev.sweeps}
+    )
+    post.constant_data["grid_G"] = ev.grid
+    return post
 
 
 def enumerated_goal_posterior(evidence: IRLEvidence, prior: Any = None) -> np.ndarray:
@@ -386,7 +464,8 @@ def enumerated_goal_posterior(evidence: IRLEvidence, prior: Any = None) -> np.nd
 # --------------------------------------------------------------------------- posterior
 @dataclass(frozen=True, eq=False)
 class IRLGoalPosterior:
-    """Normalised posterior over the goal grid.
+    """Normalised posterior over the goal grid (the direct summation's result; new code
+    uses :func:`irl_posterior`, a :class:`~goalbayes.inference.GoalPosterior`).
 
     Attributes:
         grid: ``(K,)`` candidate goals.

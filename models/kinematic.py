@@ -96,12 +96,18 @@ class KinematicTable:
     hit: np.ndarray
 
     def log_lik(self) -> np.ndarray:
-        """``(*grid, n_obs)`` per-swing log-likelihoods."""
+        """``(*grid, n_obs)`` per-swing log-likelihoods (``"hit"`` plus ``"apex"``)."""
+        hit, apex = self.log_lik_parts()
+        return hit + apex
+
+    def log_lik_parts(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(*grid, n_obs)`` terms of the sites ``"hit"`` (Bernoulli) and ``"apex"``
+        (Normal, 0 where the swing hit the barrier: masked)."""
         q = self.hit_prob[..., None]
         normal = -0.5 * ((self.apex - self.mu[..., None]) / self.sd[..., None]) ** 2 - np.log(
             self.sd[..., None] * np.sqrt(2 * np.pi)
         )
-        return np.where(self.hit, np.log(q), np.log1p(-q) + normal)
+        return np.where(self.hit, np.log(q), np.log1p(-q)), np.where(self.hit, 0.0, normal)
 
     def at(self, values: Mapping[str, torch.Tensor], axes: Mapping[str, np.ndarray]):
         """Multilinear interpolation of ``(hit_prob, mu, sd)`` at continuous values."""

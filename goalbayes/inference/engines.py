@@ -135,6 +135,7 @@ def enumerate_posterior(
     joint = torch.zeros(full, dtype=torch.float64)
     prior = torch.zeros(full, dtype=torch.float64)
     pointwise = None
+    per_site: dict[str, torch.Tensor] = {}
     for name, site in tr.nodes.items():
         if site["type"] != "sample" or site_is_subsample(site):
             continue
@@ -146,6 +147,8 @@ def enumerate_posterior(
         if _in_obs_plate(site):
             pw = _plate_reduce(site, keep_obs=True).to(torch.float64)
             pointwise = pw if pointwise is None else pointwise + pw
+            if site["is_observed"]:
+                per_site[name] = pw
     perm = [ndim + d for d in dims]  # axes in site order
 
     def to_axes(t: torch.Tensor) -> np.ndarray:
@@ -160,15 +163,19 @@ def enumerate_posterior(
     log_prior = to_axes(prior)[..., 0]
     if pointwise is None:
         raise ValueError(f"no site inside pyro.plate({OBS_PLATE!r}, ...)")
-    pw = pointwise.reshape((1,) * (ndim - pointwise.dim()) + tuple(pointwise.shape))
-    obs_axis = ndim - 1  # the observation plate is dim -1 by convention
-    n_obs = pw.shape[obs_axis]
-    pw = pw.expand(full[:-1] + [n_obs]) if nest >= 1 else pw
-    pw_np = (
-        pw.permute(*perm, *[i for i in range(ndim) if i not in perm])
-        .reshape([len(g) for g in grids] + [-1])
-        .numpy()
-    )
+    n_obs = pointwise.shape[-1]  # the observation plate is dim -1 by convention
+
+    def per_atom(t: torch.Tensor) -> np.ndarray:
+        t = t.reshape((1,) * (ndim - t.dim()) + tuple(t.shape))
+        t = t.expand(full[:-1] + [n_obs]) if nest >= 1 else t
+        return (
+            t.permute(*perm, *[i for i in range(ndim) if i not in perm])
+            .reshape([len(g) for g in grids] + [-1])
+            .numpy()
+            .reshape(-1, n_obs)
+        )
+
+    pw_np = per_atom(pointwise)
     log_z = float(torch.logsumexp(torch.as_tensor(log_joint).reshape(-1), 0))
     weights = np.exp(log_joint - log_z).reshape(-1)
     mesh = np.meshgrid(*grids, indexing="ij")
@@ -177,7 +184,8 @@ def enumerate_posterior(
     return GoalPosterior(
         values=values,
         weights=weights / weights.sum(),
-        log_lik=pw_np.reshape(len(weights), n_obs),
+        log_lik=pw_np,
+        site_log_lik={k: per_atom(v) for k, v in per_site.items()},
         prior_values={k: v.copy() for k, v in values.items()},
         prior_weights=pri,
         engine="grid",
@@ -223,18 +231,18 @@ def _latent_sites(model: Callable, args, kwargs) -> list[str]:
     ]
 
 
-def _pointwise(tr, n: int) -> np.ndarray:
-    """``(n, n_obs)`` per-observation log-likelihood of a trace vectorised over ``n`` draws."""
-    pointwise = None
-    for site in tr.nodes.values():
+def _pointwise(tr, n: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """``(n, n_obs)`` per-observation log-likelihood of a trace vectorised over ``n`` draws,
+    and the same per observed site (``name -> (n, n_obs)``)."""
+    per_site = {}
+    for name, site in tr.nodes.items():
         if site["type"] != "sample" or site_is_subsample(site) or not site["is_observed"]:
             continue
         if _in_obs_plate(site):
-            lp = site["log_prob"].detach().to(torch.float64).reshape(n, -1)
-            pointwise = lp if pointwise is None else pointwise + lp
-    if pointwise is None:
+            per_site[name] = site["log_prob"].detach().to(torch.float64).reshape(n, -1).numpy()
+    if not per_site:
         raise ValueError(f"no site inside pyro.plate({OBS_PLATE!r}, ...)")
-    return pointwise.numpy()
+    return sum(per_site.values()), per_site
 
 
 def _conditioned_trace(model: Callable, draws: dict, n: int, nest: int, args, kwargs):
@@ -296,21 +304,28 @@ def importance_posterior(
         k: model_tr.nodes[k]["value"].detach().reshape(num_samples).numpy().astype(np.float64)
         for k in latents
     }
-    pointwise = _pointwise(model_tr, num_samples)
     log_z = float(np.logaddexp.reduce(logw) - np.log(num_samples))
     w = np.exp(logw - logw.max())
     w = w / w.sum()
+    return _draws_posterior(
+        model, args, kwargs, model_tr, values, w, seed,
+        engine="importance", target=target, log_evidence=log_z, ess=float(1.0 / np.sum(w**2)),
+        settings={"num_samples": num_samples, "proposal": "prior"},
+    )  # fmt: skip
+
+
+def _draws_posterior(model, args, kwargs, tr, values, weights, seed, **fields) -> GoalPosterior:
+    """A posterior of ``S`` draws: per-observation terms from ``tr``, ``S`` prior draws."""
+    n = len(weights)
+    pointwise, per_site = _pointwise(tr, n)
     return GoalPosterior(
         values=values,
-        weights=w,
+        weights=weights,
         log_lik=pointwise,
-        prior_values=_prior_draws(model, num_samples, seed + 1, latents, args, kwargs),
-        prior_weights=np.full(num_samples, 1.0 / num_samples),
-        engine="importance",
-        target=target,
-        log_evidence=log_z,
-        ess=float(1.0 / np.sum(w**2)),
-        settings={"num_samples": num_samples, "proposal": "prior"},
+        site_log_lik=per_site,
+        prior_values=_prior_draws(model, n, seed + 1, list(values), args, kwargs),
+        prior_weights=np.full(n, 1.0 / n),
+        **fields,
     )
 
 
@@ -379,12 +394,14 @@ def svi_posterior(
     tr = _conditioned_trace(model, draws, num_samples, nest, args, kwargs)
     values = {k: draws[k].reshape(num_samples).numpy().astype(np.float64) for k in latents}
     w = np.full(num_samples, 1.0 / num_samples)
-    return GoalPosterior(
-        values=values,
-        weights=w,
-        log_lik=_pointwise(tr, num_samples),
-        prior_values=_prior_draws(model, num_samples, seed + 1, latents, args, kwargs),
-        prior_weights=w.copy(),
+    return _draws_posterior(
+        model,
+        args,
+        kwargs,
+        tr,
+        values,
+        w,
+        seed,
         engine="svi",
         target=target,
         log_evidence=float(-np.mean(losses[-50:])),

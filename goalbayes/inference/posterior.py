@@ -98,6 +98,9 @@ class GoalPosterior:
             observables at latent draws ``name -> (n,)``; used for the prior and posterior
             predictive groups of :meth:`to_inference_data`.
         observed: ``name -> array`` the observed values of the predictive variables.
+        site_log_lik: ``site -> (S, n_obs)`` the part of :attr:`log_lik` of each observed
+            site in the observation plate (they sum to it), for comparing models on the
+            observations they share (:func:`goalbayes.diagnostics.compare` ``sites=``).
     """
 
     values: dict[str, np.ndarray]
@@ -114,6 +117,7 @@ class GoalPosterior:
     infeasible: Callable[[Mapping[str, np.ndarray]], np.ndarray] | None = None
     predictive: Callable[[Mapping[str, np.ndarray], int], dict[str, np.ndarray]] | None = None
     observed: dict[str, np.ndarray] = field(default_factory=dict)
+    site_log_lik: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.engine not in ENGINE_NAMES:
@@ -134,6 +138,14 @@ class GoalPosterior:
                 f"log_lik must be (atoms, observations) = ({self.weights.size}, n_obs), "
                 f"got {self.log_lik.shape}"
             )
+        self.site_log_lik = {
+            k: np.asarray(v, dtype=np.float64) for k, v in self.site_log_lik.items()
+        }
+        for k, v in self.site_log_lik.items():
+            if v.shape != self.log_lik.shape:
+                raise ValueError(
+                    f"site_log_lik[{k!r}] has shape {v.shape}, not {self.log_lik.shape}"
+                )
         if self.target is None:
             self.target = next(iter(self.values))
         if self.target not in self.values:
