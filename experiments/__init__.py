@@ -35,11 +35,20 @@ EXPERIMENTS: dict[str, str] = {
     "goal_posterior": "Main job: posterior over the goal G of a demonstration (grid/SVI/IS)",
     "goal_targets": "P(G < theta_min) over demonstration seeds, goal-failed vs goal-achieved",
     "sbc_goal": "Simulation-based calibration of the goal posterior (rank histograms)",
+    "model_comparison": "DoF, kinematic, composite and IRL goal models: P(infeasible), mean, elpd",
     "arm_recognition": (
         "Arm Simulation I: recognising goal-failed vs goal-achieved reaches by feature"
     ),
     "arm_completion": "Arm Simulation II: DoF-dynamics likelihood and P(goal beyond the wall)",
 }
+
+
+#: What ``goalbayes reproduce`` runs and report.md shows: every paper figure, then the
+#: comparison of the goal models (each of these declares ``PAPER`` and ``report_rows``).
+REPRODUCE: tuple[str, ...] = (
+    *sorted(name for name in EXPERIMENTS if name.startswith("fig")),
+    "model_comparison",
+)
 
 
 def load(name: str) -> ModuleType:

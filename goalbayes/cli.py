@@ -252,9 +252,10 @@ def _cmd_infer(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from goalbayes.workflow.report import paper_experiments, write_report
+    from goalbayes.experiments import REPRODUCE
+    from goalbayes.workflow.report import write_report
 
-    names = paper_experiments(_experiments())
+    names = list(REPRODUCE)
     if args.only:
         wanted = [n.strip() for n in args.only.split(",") if n.strip()]
         unknown = sorted(set(wanted) - set(names))

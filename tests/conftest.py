@@ -57,8 +57,7 @@ def fig10_smoke(smoke_run: SmokeRun) -> tuple[Any, dict]:
 def paper_smoke(smoke_run: SmokeRun, smoke_root: Path) -> Path:
     """The folder holding the smoke run of every paper figure (``OUT/<name>/``)."""
     import goalbayes.experiments as experiments
-    from goalbayes.workflow.report import paper_experiments
 
-    for name in paper_experiments(experiments.EXPERIMENTS):
+    for name in experiments.REPRODUCE:
         smoke_run(name)
     return smoke_root

@@ -48,8 +48,9 @@ def test_unknown_experiment():
         experiments.load("fig99")
 
 
-def test_paper_figures_declare_their_report():
-    for name in paper_experiments(experiments.EXPERIMENTS):
+def test_reproduced_experiments_declare_their_report():
+    assert set(paper_experiments(experiments.EXPERIMENTS)) < set(experiments.REPRODUCE)
+    for name in experiments.REPRODUCE:
         module = experiments.load(name)
         assert isinstance(module.PAPER, str) and module.PAPER
         assert callable(module.report_rows)
@@ -310,8 +311,11 @@ def test_goal_posterior(smoke_run):
     assert sum(c["weight"] for c in cmp.values()) == pytest.approx(1.0)
     best = min(cmp, key=lambda name: cmp[name]["rank"])
     other = next(name for name in cmp if name != best)
-    assert cmp[best]["elpd_diff"] == 0.0 and cmp[other]["elpd_diff"] >= 0.0
-    assert cmp[best]["elpd_loo"] >= cmp[other]["elpd_loo"]
+    # the two priors put mass on disjoint halves of the grid, so the two posteriors (and
+    # their elpd) differ; a zero prior mass must stay zero however strong the likelihood
+    assert cmp[best]["elpd_diff"] == 0.0 and cmp[other]["elpd_diff"] > 1.0
+    assert cmp[best]["elpd_loo"] > cmp[other]["elpd_loo"]
+    assert cmp[best]["weight"] > 0.9
     # the goal-failed demonstration: the infeasible-region hypothesis explains it better
     assert s["p_goal_below_theta_min"] > 0.5 and best == "goal_in_infeasible_region"
     for name in s["files"]:
@@ -355,7 +359,7 @@ def test_irl_vs_dof(smoke_run):
 
 # --------------------------------------------------------------------------- report
 def test_report_of_the_paper_figures(paper_smoke):
-    names = paper_experiments(experiments.EXPERIMENTS)
+    names = list(experiments.REPRODUCE)
     text = build_report(paper_smoke, [experiments.load(n) for n in names], smoke=True)
     for name in names:
         assert f"## {name}" in text and f"![{name}:" in text
@@ -364,3 +368,24 @@ def test_report_of_the_paper_figures(paper_smoke):
     # bare names (no declarations) still give a table of numbers
     generic = build_report(paper_smoke, ["fig10_completion"])
     assert "| conditions." in generic
+
+
+def test_model_comparison(smoke_run):
+    run, s = smoke_run("model_comparison")
+    assert s["models"] == ["dof", "kinematic", "composite", "irl"]
+    assert {c["demonstration"] for c in s["cases"]} == {"goal_failed", "goal_achieved"}
+    for case in s["cases"]:
+        for name, rec in case["models"].items():
+            assert 0.0 <= rec["p_infeasible"] <= 1.0, name
+            lo, hi = rec["hdi_90"]  # grid atoms: the mean may fall between them
+            assert 0.0 <= lo <= hi <= 0.9 and 0.0 <= rec["mean"] <= 0.9, name
+            assert rec["sd"] >= 0.0, name
+        # exact LOO on the sites two models share: the winner has elpd_diff 0
+        for site, table in case["elpd"].items():
+            assert min(r["elpd_diff"] for r in table.values()) == 0.0, site
+            assert all(r["elpd_diff"] >= 0.0 and r["dse"] >= 0.0 for r in table.values())
+        # the composite model answers "which side of the barrier" like the DoF model
+        p = case["models"]["composite"]["p_infeasible"]
+        assert p > 0.9 if case["demonstration"] == "goal_failed" else p < 0.1
+    for name in s["files"]:
+        assert (run / name).exists(), name
