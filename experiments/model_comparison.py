@@ -27,6 +27,8 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from goalbayes.models.settings import GoalTableConfig
 from goalbayes.workflow import ConfigError, RunDir, child_seed, report, script_main
 from goalbayes.workflow.files import write_table
@@ -145,7 +147,9 @@ def main(config: Config, run: RunDir) -> dict:
             ax = axes[r, c]
             for i, (m, p) in enumerate(posts.items()):
                 g, w = p.marginal("G")
-                ax.plot(g, w, "o-", ms=3, c=f"C{i}", label=m)
+                # a density, so that the 10x refined grids of the kinematic and composite
+                # models compare with the 0.05-rad grid of the others
+                ax.plot(g, w / np.gradient(g), "o-", ms=3, c=f"C{i}", label=m)
                 rec = case["models"][m]
                 diff = {
                     cmp_name: elpd[cmp_name][m]["elpd_diff"]
@@ -162,7 +166,7 @@ def main(config: Config, run: RunDir) -> dict:
             ax.set(
                 title=f"{kind.replace('_', '-')}, theta_min = {tm:.3f}",
                 xlabel="goal G (rad)",
-                ylabel="posterior probability",
+                ylabel="posterior density (1/rad)",
             )
             ax.legend(fontsize=7)
     header = [
