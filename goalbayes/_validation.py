@@ -64,6 +64,7 @@ __all__ = [
     "Options",
     "Real",
     "StrOptions",
+    "as_float_array",
     "check_bool",
     "check_choice",
     "check_int",
@@ -280,3 +281,39 @@ def validate_params(
         raise ValueError(
             f"{_prefix(caller)}{name} must be {_describe(visible)}; got {_show(value)}"
         )
+
+
+def as_float_array(x: Any, name: str, *, min_ndim: int = 0, shape: str = "") -> Any:
+    """``x`` (numpy, torch, nested lists) as a finite float64 numpy array.
+
+    Args:
+        x: The array-like.
+        name: Name used in error messages.
+        min_ndim: Minimal rank.
+        shape: How the expected shape reads in the rank error, e.g. ``"(..., N, D)"``.
+
+    Returns:
+        The float64 array (a view when no conversion is needed).
+
+    Raises:
+        ValueError: one line, if ``x`` is not numeric, has rank below ``min_ndim``, or
+            contains NaN or inf.
+    """
+    import numpy as np
+
+    if hasattr(x, "detach") and hasattr(x, "cpu"):  # a torch tensor, without importing torch
+        x = x.detach().cpu().numpy()
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a numeric array, got {type(x).__name__}") from exc
+    if arr.ndim < min_ndim:
+        expected = (
+            f"shape {shape} with rank >= {min_ndim}"
+            if shape
+            else f"at least {min_ndim} dimension(s)"
+        )
+        raise ValueError(f"{name} must have {expected}, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} contains NaN or inf")
+    return arr

@@ -11,9 +11,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import torch
 
-from goalbayes._validation import check_int, check_real
+from goalbayes._validation import as_float_array, check_int, check_real
 from goalbayes.sim.dynamics import energy
 
 __all__ = [
@@ -30,19 +29,7 @@ __all__ = [
 
 
 def _as_array(x: Any, name: str, min_ndim: int) -> np.ndarray:
-    if isinstance(x, torch.Tensor):
-        x = x.detach().cpu().numpy()
-    try:
-        arr = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array") from exc
-    if arr.ndim < min_ndim:
-        raise ValueError(
-            f"{name} must have at least {min_ndim} dimension(s), got shape {arr.shape}"
-        )
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf")
-    return arr
+    return as_float_array(x, name, min_ndim=min_ndim)
 
 
 def delay_embed(x: Any, lags: int) -> np.ndarray:

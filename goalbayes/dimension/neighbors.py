@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from goalbayes._validation import check_int, check_real
+from goalbayes._validation import as_float_array, check_int, check_real
 
 __all__ = ["as_points", "default_workers", "knn_distances"]
 
@@ -62,20 +62,9 @@ def as_points(x: Any, name: str = "points", *, min_ndim: int = 2) -> np.ndarray:
         ValueError: if ``x`` is not numeric, has rank < ``min_ndim``, has no points or no
             coordinates, or contains NaN or inf.
     """
-    if hasattr(x, "detach") and hasattr(x, "cpu"):  # torch tensor, without importing torch
-        x = x.detach().cpu().numpy()
-    try:
-        arr = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array, got {type(x).__name__}") from exc
-    if arr.ndim < min_ndim:
-        raise ValueError(
-            f"{name} must have shape (..., N, D) with rank >= {min_ndim}, got shape {arr.shape}"
-        )
+    arr = as_float_array(x, name, min_ndim=min_ndim, shape="(..., N, D)")
     if arr.shape[-1] == 0 or (arr.ndim >= 2 and arr.shape[-2] == 0):
         raise ValueError(f"{name} has no points or no coordinates: shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf")
     return arr
 
 

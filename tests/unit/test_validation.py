@@ -121,3 +121,22 @@ def test_messages_are_one_line_and_short():
 def test_validate_params_without_constraints_is_an_error():
     with pytest.raises(ValueError, match="needs constraints"):
         validate_params(object())
+
+
+def test_as_float_array_converts_and_refuses_in_one_line():
+    import numpy as np
+    import torch
+
+    from goalbayes._validation import as_float_array
+
+    arr = as_float_array(torch.ones(3, 2, dtype=torch.float32), "x", min_ndim=2)
+    assert arr.dtype == np.float64 and arr.shape == (3, 2)
+    for bad, match in [
+        ("abc", "x must be a numeric array"),
+        (np.zeros(3), "at least 2 dimension"),
+        ([[0.0, np.nan]], "NaN or inf"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            as_float_array(bad, "x", min_ndim=2)
+    with pytest.raises(ValueError, match=r"shape \(\.\.\., N, D\) with rank >= 2"):
+        as_float_array(np.zeros(3), "x", min_ndim=2, shape="(..., N, D)")
