@@ -34,12 +34,16 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = True) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
 
     Args:
         path: Destination; its folder is created.
         data: The bytes.
+        fsync: Flush the file to disk before the rename (results). ``False`` for files that
+            can be recomputed (cache entries): the rename still means a reader sees the
+            whole file or none; only a power loss can leave a truncated file, which the
+            reader must then treat as missing.
 
     Returns:
         ``path`` as a :class:`~pathlib.Path`.
@@ -52,7 +56,8 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
-            os.fsync(fh.fileno())
+            if fsync:
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)

@@ -420,14 +420,70 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         """
         self._check_params()
         X = validate_data(self, X, dtype=np.float64, ensure_min_samples=2)
-        n = X.shape[0]
-        if isinstance(self.n_components, str):
-            tried = list(range(1, min(int(self.max_components), n) + 1))
-        else:
-            tried = [int(self.n_components)]
+        tried = self._tried(X.shape[0])
         seconds = self._check_resources(X, tried)
         self.scale_ = self._scale_of(X)
-        dist, self.n_reference_ = self._distances(X, None)
+        dist, n_ref = self._distances(X, None)
+        self._fit_rows(dist, n_ref, tried, seconds)
+        if self.default_reference == "fit":
+            self.reference_ = X
+        return self
+
+    def fit_distances(
+        self, distances: Any, n_reference: int, *, n_features: int, scale: float = 1.0
+    ) -> WeibullGammaMixture:
+        """Fit the mixture to precomputed K-NN distance rows, exactly as :meth:`fit` would.
+
+        For rows that no single point set yields, e.g. an alphabet fitted on the pooled
+        rows of several movements, each searched within itself. ``fit(X)`` equals
+        ``fit_distances(*neighbor_distances(X), n_features=D, scale=scale_)`` bit for bit
+        (after ``fit`` has set the scale). No fitted points are kept: ``predict(X)`` then
+        searches within ``X`` unless a reference set is given.
+
+        Args:
+            distances: ``(N, K)`` scaled, floored distances (``K = n_neighbors``), every
+                row with reference size ``n_reference``.
+            n_reference: The effective reference size of every row.
+            n_features: D of the points the mixture will symbolise.
+            scale: The length unit the distances were divided by (recorded as ``scale_``).
+
+        Returns:
+            self.
+        """
+        self._check_params()
+        dist = check_array(distances, dtype=np.float64, ensure_min_samples=2)
+        if dist.shape[1] != int(self.n_neighbors):
+            raise ValueError(
+                f"distances have {dist.shape[1]} neighbours per row, n_neighbors={self.n_neighbors}"
+            )
+        n_features = check_int("n_features", n_features, min=1)
+        n_reference = check_int("n_reference", n_reference, min=int(self.n_neighbors))
+        tried = self._tried(dist.shape[0])
+        seconds = check_fit_resources(
+            n_points=dist.shape[0],
+            n_features=n_features,
+            n_neighbors=int(self.n_neighbors),
+            theiler=int(self.theiler),
+            components=tried,
+            n_init=int(self.n_init),
+            max_iter=int(self.max_iter),
+        )
+        self.n_features_in_ = n_features
+        self.scale_ = float(scale)
+        self._fit_rows(dist, n_reference, tried, seconds)
+        self.reference_ = None
+        return self
+
+    def _tried(self, n: int) -> list[int]:
+        """The component counts the sweep fits on ``n`` rows."""
+        if isinstance(self.n_components, str):
+            return list(range(1, min(int(self.max_components), n) + 1))
+        return [int(self.n_components)]
+
+    def _fit_rows(self, dist: np.ndarray, n_ref: int, tried: list[int], seconds: float) -> None:
+        """The sweep over ``tried`` on ``(N, K)`` distances, the selection and the attributes."""
+        n = dist.shape[0]
+        self.n_reference_ = int(n_ref)
         if self.autocorrelation_time is None:
             tau = 1.0
         elif self.autocorrelation_time == "auto":
@@ -470,9 +526,6 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         self.n_iter_ = fit.n_iter
         self.lower_bound_ = fit.log_likelihood / n
         self.log_likelihood_history_ = np.array(fit.history)
-        if self.default_reference == "fit":
-            self.reference_ = X
-        return self
 
     def predict_proba(self, X: Any, reference: Any = None) -> np.ndarray:
         """Posterior component probabilities ``P_m(x)``.
