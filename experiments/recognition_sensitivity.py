@@ -137,7 +137,7 @@ class Config(RecognitionConfig):
 
     def settings(self, variant: Variant) -> dict[str, Any]:
         """The method settings of ``variant`` (the study's, overridden)."""
-        return {**self.method(), **variant.changes()}
+        return {**self.method_settings(), **variant.changes()}
 
     def smoke(self) -> Config:
         return dataclasses.replace(
@@ -312,7 +312,7 @@ def main(config: Config, run: RunDir) -> dict:
         "grid": sens["grid"],
         "by_noise": sens["by_noise"],
         "variants": sens["variants"],
-        "settings": config.method(),
+        "settings": config.method_settings(),
         "figures": ["sensitivity.png"],
         "tables": ["sensitivity.csv", "sensitivity.md", "variants.csv", "variants.md"],
         "wall_time_s": round(time.perf_counter() - start, 2),

@@ -31,11 +31,13 @@ from goalbayes.recognition import (
     gmm_classifier,
 )
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
+from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow.config import ConfigError, DemonstrationConfig
 from goalbayes.workflow.seeds import child_seed
 
 __all__ = [
     "CLASSES",
+    "METHOD",
     "METHOD_KEYS",
     "SPLITS",
     "RecognitionConfig",
@@ -58,6 +60,20 @@ METHOD_KEYS: dict[str, type] = {
     "scale": str,
     "common_units": bool,
 }
+
+
+#: Recognition's method configuration: the shared :data:`goalbayes.symbols.DEFAULT`
+#: (lags 5, K 20) with K and the lags overridden, because the shared setting fails the
+#: recognition bar (pointwise dimension >= 90 % and within 5 points of energy). Balanced
+#: accuracy of the pointwise dimension, sigma 0.3, AIC M <= 8, one replicate per seed
+#: (mean +- sd over seeds; notes/open_questions_report.md):
+#:   development seeds 0-4: shared 59.5 +- 3.1 %, K 20 / lags 20 75.0, K 3 / lags 5 75.9,
+#:   K 3 / lags 20 95.7 +- 0.9 (energy 93.9);
+#:   held-out seeds 11000-11019: shared 57.3 +- 2.1 %, K 20 / lags 20 72.9 +- 4.2,
+#:   K 3 / lags 5 77.0 +- 1.9, K 3 / lags 20 94.9 +- 2.1 (95 % CI 93.9-95.9; energy 93.9).
+#: Both overrides are needed (each alone leaves the accuracy near 75 %): the accuracy
+#: falls monotonically with K (notes/recognition_report.md), and 20 lags are the paper's.
+METHOD: MethodConfig = DEFAULT.replace(n_neighbors=3, embedding_lags=20)
 
 
 def check_method(
@@ -88,8 +104,11 @@ class RecognitionConfig(DemonstrationConfig):
         noise_std: Torque noise sigma per step (docs/science.md §3); 0.3 reproduces the
             paper's energy accuracy (about 95%; it is 94% here and falls with sigma).
         replicates: Independent train/test pairs per class.
-        lags: Delay-embedding lags k of the pointwise dimension (paper: 20).
-        n_neighbors: K of the Weibull-gamma mixture.
+        lags: Delay-embedding lags k of the pointwise dimension (paper: 20, not the
+            shared 5; evidence in goalbayes.recognition_study.METHOD).
+        n_neighbors: K of the Weibull-gamma mixture (3, not the shared 20: accuracy 94.9 %
+            vs 57.3 % with the shared lags 5 / K 20 on held-out seeds 11000-11019; see
+            goalbayes.recognition_study.METHOD).
         theiler: Theiler window of the mixture fit (self-reference only).
         scale: ``"rms"`` (distances in units of the reference set's RMS radius) or
             ``"none"`` (raw distances).
@@ -102,12 +121,14 @@ class RecognitionConfig(DemonstrationConfig):
 
     noise_std: float = 0.3
     replicates: int = 20
-    lags: int = 20
-    n_neighbors: int = 3
-    theiler: int = 0
-    scale: str = "rms"
+    # The method settings are METHOD's: the shared configuration with K 3 and 20 lags
+    # (the evidence is in the comment of METHOD above).
+    lags: int = METHOD.embedding_lags
+    n_neighbors: int = METHOD.n_neighbors
+    theiler: int = METHOD.theiler
+    scale: str = "none" if METHOD.scale is None else METHOD.scale
     common_units: bool = True
-    max_components: int = 8
+    max_components: int = METHOD.max_components
     spectrum_window: float = 5.0
     num_peaks: int = 1
     seed: int = 10000  # held out (docs/seeds.md); the settings were chosen on seed 6
@@ -136,9 +157,20 @@ class RecognitionConfig(DemonstrationConfig):
         """Samples of an action after the transient."""
         return int(round(self.duration / self.dt)) - int(round(self.transient / self.dt))
 
-    def method(self) -> dict[str, Any]:
+    def method_settings(self) -> dict[str, Any]:
         """The settings of :data:`METHOD_KEYS`, at their configured values."""
         return {k: getattr(self, k) for k in METHOD_KEYS}
+
+    def method(self) -> MethodConfig:
+        """The pointwise dimension's settings as a :class:`~goalbayes.symbols.MethodConfig`
+        (:data:`METHOD` with this config's values; recorded in the run's manifest)."""
+        return METHOD.replace(
+            embedding_lags=self.lags,
+            n_neighbors=self.n_neighbors,
+            max_components=self.max_components,
+            theiler=self.theiler,
+            scale=None if self.scale == "none" else self.scale,
+        )
 
 
 def density_seed(config: RecognitionConfig, feature: str, replicate: int) -> int:
@@ -211,8 +243,9 @@ def make_classifier(
     replicate: int,
     settings: Mapping[str, Any] | None = None,
 ) -> DensityClassifier:
-    """The unfitted classifier of ``feature`` (``settings`` overrides :meth:`method`)."""
-    s = {**config.method(), **(settings or {})}
+    """The unfitted classifier of ``feature`` (``settings`` overrides
+    :meth:`RecognitionConfig.method_settings`)."""
+    s = {**config.method_settings(), **(settings or {})}
     seed = density_seed(config, feature, replicate)
     if feature == "pointwise_dimension":
         return dimension_classifier(

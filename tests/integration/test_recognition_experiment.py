@@ -8,6 +8,7 @@ shared by the two experiments, and their configs.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import tomllib
 
 import numpy as np
@@ -129,7 +130,7 @@ def test_config_defaults_and_smoke():
 
 @pytest.mark.slow
 def test_default_setting_meets_the_paper_bar_on_two_replicates():
-    # Full-length actions, the default method, 2 replicates (seed 6): the bar of the
+    # Full-length actions, the default method, 2 replicates (the default seed): the bar of the
     # issue with a margin of 2 points for the small number of replicates.
     cfg = fig06.Config(replicates=2, windows=(1.0,))
     res = fig06.run_replicates(cfg)
@@ -138,3 +139,32 @@ def test_default_setting_meets_the_paper_bar_on_two_replicates():
     assert acc["pointwise_dimension"] >= 0.88
     assert abs(acc["pointwise_dimension"] - acc["energy"]) <= 0.07
     assert max(acc[f] for f in FEATURES[:5]) <= 0.67
+
+
+def test_method_is_the_shared_configuration_with_k_and_lags_overridden():
+    from goalbayes.recognition_study import METHOD, RecognitionConfig
+    from goalbayes.symbols import DEFAULT, MethodConfig
+    from goalbayes.workflow.rundir import method_record
+
+    cfg = fig06.Config()
+    method = cfg.method()
+    assert isinstance(method, MethodConfig) and method == METHOD
+    assert method == DEFAULT.replace(n_neighbors=3, embedding_lags=20)
+    changed = {k for k, v in method.to_dict().items() if DEFAULT.to_dict()[k] != v}
+    assert changed <= {"n_neighbors", "embedding_lags"}
+    assert method_record(cfg) == method.to_dict()
+    # the shared package's record of the exception says the same
+    exceptions = getattr(importlib.import_module("goalbayes.symbols.method"), "EXCEPTIONS", {})
+    if "recognition" in exceptions:
+        assert exceptions["recognition"].method == METHOD
+    # the config's own values flow into the record; the sensitivity study's dict is unchanged
+    other = RecognitionConfig(n_neighbors=5, lags=10, scale="none").method()
+    assert (other.n_neighbors, other.embedding_lags, other.scale) == (5, 10, None)
+    assert sens.Config().method_settings() == {
+        "noise_std": 0.3,
+        "n_neighbors": 3,
+        "lags": 20,
+        "theiler": 0,
+        "scale": "rms",
+        "common_units": True,
+    }
