@@ -24,7 +24,9 @@ are held out and only reported. The demonstration of seed ``s`` is
 seed=s)`` with the default numba backend).
 
 Run: ``python -m benchmarks.dimension_components --seeds 1000-1019`` (about 5-10 minutes per
-seed range on one core), ``--seeds 2000-2019`` for the held-out report; ``--json PATH``
+seed range on one core), ``--seeds 2000-2019`` for the held-out report; ``--settings shared``
+measures only the shared configuration :data:`goalbayes.symbols.DEFAULT` (the held-out
+check of this round: ``--seeds 11000-11019 --settings shared``); ``--json PATH``
 stores every per-seed value. ``--downstream 1000-1003`` runs instead the indicative check
 of what each rule does to the completion effect (:func:`downstream`).
 """
@@ -42,7 +44,7 @@ import numpy as np
 from benchmarks.bench_dimension import THETA_MIN, demonstration
 from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.dimension.selection import autocorrelation_time, select_fit
-from goalbayes.symbols import TASK_SETTINGS
+from goalbayes.symbols import DEFAULT, TASK_SETTINGS, MethodConfig
 
 DEMONSTRATORS = {"goal_failed": 0.0, "goal_achieved": THETA_MIN}
 RULES = {
@@ -55,7 +57,12 @@ RULES = {
 #: The ``fixed`` rule's M per setting: the median AIC choice over the 40 demonstrations of
 #: seeds 1000-1019 (both demonstrators pooled; one alphabet size per method setting, since
 #: the demonstrator is what inference has to find out).
-FIXED_M = {"inference": 6, "completion": 8, "recognition": 4}
+FIXED_M = {"inference": 6, "completion": 8, "recognition": 4, "shared": 8}
+
+#: The setting names of ``--settings``: the former per-task settings and ``"shared"``, the
+#: shared configuration :data:`goalbayes.symbols.DEFAULT` (K 20, lags 5: the completion
+#: setting, so its ``fixed`` M is completion's 8, chosen on seeds 1000-1019).
+SETTINGS: dict[str, MethodConfig] = {**TASK_SETTINGS, "shared": DEFAULT}
 
 
 def measure_one(
@@ -120,7 +127,7 @@ def run(seeds: Sequence[int], settings: Sequence[str], max_components: int = 8) 
     """Every setting x demonstrator x seed; per-seed values and summaries."""
     result: dict[str, Any] = {"seeds": list(seeds), "settings": {}}
     for name in settings:
-        method = TASK_SETTINGS[name]
+        method = SETTINGS[name]
         block: dict[str, Any] = {"method": method.to_dict()}
         for demo, goal in DEMONSTRATORS.items():
             t0 = time.perf_counter()
@@ -188,7 +195,7 @@ def downstream(seeds: Sequence[int], settings: Sequence[str] = ("inference", "co
     ]
     rows = []
     for name in settings:
-        base = TASK_SETTINGS[name]
+        base = SETTINGS[name]
         rules = {
             "aic": base,
             "aic_eff": base.replace(autocorrelation_time="auto"),
@@ -228,7 +235,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", default="1000-1019", help="seed range, e.g. 2000-2019")
     parser.add_argument(
-        "--settings", default="inference,completion,recognition", help="TASK_SETTINGS names"
+        "--settings",
+        default="inference,completion,recognition",
+        help="comma-separated names of SETTINGS: inference, completion, recognition (the "
+        "former per-task settings) or shared (goalbayes.symbols.DEFAULT)",
     )
     parser.add_argument("--max-components", type=int, default=8)
     parser.add_argument("--json", default=None, help="write every per-seed value here")

@@ -9,7 +9,10 @@ quartiles, a 95% bootstrap interval of the median). The default seeds are held o
 (docs/seeds.md): no setting was chosen on them.
 
 Targets (issue 14): the correct sign on at least 19 of 20 seeds in every condition; median
-t at least 30 for the same pendulum and at least 20 for mass 4 and length 2.
+t at least 30 for the same pendulum and at least 20 for mass 4 and length 2. The different
+bodies use the body-invariance measures by default (``body_invariance = "different"``,
+:class:`~goalbayes.symbols.completion.CompletionStudyConfig`); the held-out comparison with
+``"none"`` is in notes/body_invariance_report.md.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from goalbayes.symbols.completion import CONDITIONS, CompletionConfig, completion_study
+from goalbayes.symbols.completion import CONDITIONS, CompletionStudyConfig, completion_study
 from goalbayes.workflow import ConfigError, RunDir, numpy_rng, script_main
 from goalbayes.workflow.files import write_table
 from goalbayes.workflow.timing import Timer
@@ -36,8 +39,13 @@ TARGET_CORRECT = 0.95
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(CompletionConfig):
+class Config(CompletionStudyConfig):
     """Fig. 10's settings, repeated over demonstration seeds.
+
+    ``body_invariance`` (:class:`~goalbayes.symbols.completion.CompletionStudyConfig`)
+    chooses the imitators' method; ``goalbayes run completion_seeds --config
+    experiments/configs/completion_seeds_without_invariance.toml`` runs the one before
+    issue 14 for every body.
 
     Attributes:
         seed: First demonstration seed (held-out range, docs/seeds.md).
@@ -143,24 +151,39 @@ def main(config: Config, run: RunDir) -> dict:
     import matplotlib
 
     matplotlib.use("Agg")
-    names = {f.name for f in dataclasses.fields(CompletionConfig)}
+    names = {f.name for f in dataclasses.fields(CompletionStudyConfig)}
     timer = Timer()
     per_seed = []
     for seed in config.seeds():
-        cfg = CompletionConfig(**{n: getattr(config, n) for n in names if n != "seed"}, seed=seed)
+        fields = {n: getattr(config, n) for n in names if n != "seed"}
+        cfg = CompletionStudyConfig(**fields, seed=seed)
         study = completion_study(cfg, run.subdir(f"seeds/{seed}"), timer)
         row: dict[str, Any] = {"seed": seed}
         for cond in config.conditions:
             row[f"t_{cond}"] = study["conditions"][cond]["t"]
             row[f"best_goal_{cond}"] = study["conditions"][cond]["best_goal"]
         row["n_components"] = int(study["likelihood"].mixture.n_components_)
+        for cond in config.conditions:
+            plan = study["invariance"][cond]
+            if plan is not None:
+                row[f"noise_factor_{cond}"] = plan["noise_factor"]
+                row[f"n_components_{cond}"] = int(study["likelihoods"][cond].n_symbols)
         per_seed.append(row)
     for suffix in (".csv", ".md"):
         write_table(run / f"completion_seeds{suffix}", None, per_seed)
     conditions = summarize_conditions(config, per_seed)
     _plot(config, conditions, run)
     m = np.array([r["n_components"] for r in per_seed])
+    invariance = (
+        {}
+        if config.body_invariance == "none"
+        else {
+            "body_invariance": config.body_invariance,
+            "invariance_measures": list(config.invariance_measures),
+        }
+    )
     return {
+        **invariance,
         "conditions": conditions,
         "seeds": config.seeds(),
         "per_seed": per_seed,

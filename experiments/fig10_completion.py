@@ -12,6 +12,12 @@ reported beside it. The computation is
 
 Candidates are independent across goals by default (``common_random_numbers = false``),
 so the t-test's independence assumption holds.
+
+The mass-4 and length-2 imitators use the body-invariance measures by default
+(``body_invariance = "different"``: torque noise matched to the demonstration's observed
+angular noise, actions sampled in natural time, an alphabet pooled over demonstration and
+candidates; :mod:`goalbayes.symbols.invariance`, notes/body_invariance_report.md);
+``body_invariance = "none"`` is the paper's procedure for every body.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ from typing import Any
 
 from goalbayes.symbols.completion import (
     CONDITIONS,
-    CompletionConfig,
+    CompletionStudyConfig,
     completion_study,
     mixture_summary,
     plot_curves,
@@ -42,8 +48,9 @@ LABELS = {k: f"{k}: (m, l) = ({m:g}, {length:g})" for k, (m, length) in CONDITIO
 
 
 @dataclasses.dataclass(frozen=True)
-class Config(CompletionConfig):
-    """Fig. 10 settings; see :class:`~goalbayes.symbols.completion.CompletionConfig`."""
+class Config(CompletionStudyConfig):
+    """Fig. 10 settings; see :class:`~goalbayes.symbols.completion.CompletionStudyConfig`
+    (``body_invariance`` switches the imitators to the body-invariance measures)."""
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -82,7 +89,12 @@ def main(config: Config, run: RunDir) -> dict:
     )
     axes[1].legend(fontsize=8)
     run.save_figure("fig10_completion.png", fig)
+    invariance = {
+        cond: None if plan is None else {**plan, **mixture_summary(study["likelihoods"][cond])}
+        for cond, plan in study["invariance"].items()
+    }
     return {
+        **({"invariance": invariance} if config.body_invariance != "none" else {}),
         "conditions": study["conditions"],
         "model_direction": study["model_direction"],
         "mixture": mixture_summary(study["likelihood"]),

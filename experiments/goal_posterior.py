@@ -47,12 +47,15 @@ class Config(GoalEngineConfig):
         observed_trial: The trial of an NPZ file holding several (None: the only one).
         imitator_mass: Mass of the imitator's pendulum (> 0).
         imitator_length: Length of the imitator's pendulum (> 0).
-        max_components: Largest number of mixture components of the symbolisation (>= 1).
         engine: Inference engine: grid, svi or importance.
         compare_models: Compare "goal in the infeasible region" with "goal feasible".
     """
 
+    # Smoke-only settings (seconds-long CI runs, no reported number): short movements,
+    # 2-3 candidates per goal and K 10 (K 20 cost the goal smoke runs ~13 % more CPU); every
+    # reported run uses the shared method of ``method()``.
     SMOKE = {
+        "n_neighbors": 10,
         "duration": 25.0,
         "transient": 5.0,
         "candidate_duration": 20.0,
@@ -69,14 +72,11 @@ class Config(GoalEngineConfig):
     observed_trial: int | None = None
     imitator_mass: float = 1.0
     imitator_length: float = 1.0
-    max_components: int = 8
     engine: str = "grid"
     compare_models: bool = True
 
     def validate(self) -> None:
         super().validate()
-        if self.max_components < 1:
-            raise ConfigError(f"max_components must be >= 1, got {self.max_components}")
         for name in ("imitator_mass", "imitator_length", "observed_mass", "observed_length"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
@@ -140,7 +140,6 @@ def main(config: Config, run: RunDir) -> dict:
         demo,
         child_seed(config.seed, "candidates"),
         body=body,
-        max_components=config.max_components,
     )
     stages["likelihood_table"] = time.perf_counter() - t0
     t0 = time.perf_counter()

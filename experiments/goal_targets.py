@@ -32,7 +32,11 @@ class Config(GoalEngineConfig):
         engines: Engines compared; grid and any of importance, svi.
     """
 
+    # Smoke-only settings (seconds-long CI runs, no reported number): short movements,
+    # 2-3 candidates per goal and K 10 (K 20 cost the goal smoke runs ~13 % more CPU); every
+    # reported run uses the shared method of ``method()``.
     SMOKE = {
+        "n_neighbors": 10,
         "duration": 25.0,
         "transient": 5.0,
         "goal_step": 0.3,

@@ -23,6 +23,7 @@ import numpy as np
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.irl import irl_goal_posterior
 from goalbayes.models.settings import GoalGridConfig
+from goalbayes.symbols import DEFAULT, MethodConfig
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 from goalbayes.workflow.files import write_table
 
@@ -36,11 +37,14 @@ class Config(GoalGridConfig):
 
     Attributes:
         demo_seeds: Demonstration seeds, one column of the figure each.
-        dof_num_trials: Candidate actions per goal of the DoF model (>= 1; the other
-            settings of its likelihood table are those of ``infer_goal``).
+        dof_num_trials: Candidate actions per goal of the DoF model (>= 1; the shared
+            ``DEFAULT.num_actions``; the other settings of its likelihood table are those
+            of the shared :data:`goalbayes.symbols.DEFAULT`, see :meth:`method`).
         irl_tiles: Tiles per axis of the IRL model's state space (>= 4).
     """
 
+    # Smoke-only settings (seconds-long CI runs, no reported number): short movements and
+    # 2-3 candidates per goal; every reported run uses the method of ``method()``.
     SMOKE = {
         "duration": 30.0,
         "transient": 5.0,
@@ -51,8 +55,12 @@ class Config(GoalGridConfig):
     }
 
     demo_seeds: tuple[int, ...] = (1, 2, 3)
-    dof_num_trials: int = 8
+    dof_num_trials: int = DEFAULT.num_actions
     irl_tiles: int = 64
+
+    def method(self) -> MethodConfig:
+        """The DoF model's method settings: :data:`DEFAULT` with ``dof_num_trials``."""
+        return DEFAULT.replace(num_actions=self.dof_num_trials)
 
     def validate(self) -> None:
         super().validate()
@@ -83,7 +91,7 @@ def main(config: Config, run: RunDir) -> dict:
     for r, (kind, goal) in enumerate(demos.items()):
         for c, s in enumerate(config.demo_seeds):
             demo = config.demonstration(goal, child_seed(config.seed, kind, s))
-            dof = infer_goal(demo, grid=grid, seed=s, num_trials=config.dof_num_trials)
+            dof = infer_goal(demo, grid=grid, seed=s, method=config.method())
             irl = irl_goal_posterior(demo, grid, tiles=(config.irl_tiles, config.irl_tiles), seed=s)
             rec = {
                 "demonstration": kind,

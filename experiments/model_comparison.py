@@ -57,7 +57,11 @@ class Config(GoalTableConfig):
         irl_tiles: Tiles per axis of the IRL model's state space (>= 4).
     """
 
+    # Smoke-only settings (seconds-long CI runs, no reported number): short movements,
+    # 2-3 candidates per goal and K 10 (K 20 cost the goal smoke runs ~13 % more CPU); every
+    # reported run uses the shared method of ``method()``.
     SMOKE = {
+        "n_neighbors": 10,
         "theta_mins": (math.pi / 8,),
         "duration": 25.0,
         "transient": 5.0,

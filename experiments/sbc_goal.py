@@ -37,7 +37,11 @@ class Config(GoalTableConfig):
             sensitivity analysis on the same replicates.
     """
 
+    # Smoke-only settings (seconds-long CI runs, no reported number): short movements,
+    # 2-3 candidates per goal and K 10 (K 20 cost the goal smoke runs ~13 % more CPU); every
+    # reported run uses the shared method of ``method()``.
     SMOKE = {
+        "n_neighbors": 10,
         "duration": 20.0,
         "transient": 5.0,
         "goal_step": 0.45,
@@ -48,6 +52,11 @@ class Config(GoalTableConfig):
         "taus": (1.0,),
     }
 
+    # An exception to the shared DEFAULT.num_actions = 20, for cost only: 200 replicates each
+    # simulate their own candidates (10 goals x 6 x 40 s: 451 s for the 200-replicate run;
+    # 20 x 60 s would take about 5x as long). The symbol settings (lags, K, selection,
+    # pseudocount) are the shared ones. So this SBC checks the model at 6 candidates per
+    # goal, a noisier likelihood than the default's (notes/inference_report.md).
     goal_step: float = 0.1
     num_trials: int = 6
     candidate_duration: float = 40.0

@@ -58,6 +58,7 @@ from goalbayes.models.kinematic import KinematicTable, kinematic_table
 from goalbayes.models.transition_rows import TransitionRows
 from goalbayes.sim import Pendulum, Trajectory, one_trial
 from goalbayes.symbols.likelihood import DoFLikelihood, simulate_candidates
+from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.symbols.transitions import conditional_probabilities, transition_counts
 
 __all__ = [
@@ -66,9 +67,15 @@ __all__ = [
     "TransitionRows",
     "build_likelihood_table",
     "default_goal_grid",
+    "dm_log_lik",
+    "effective_counts",
+    "implied_tempering",
+    "mean_run_length",
     "grid_sites",
     "observe_transitions",
+    "resolve_method",
     "sequential_counts",
+    "smooth_over_goals",
     "swing_observations",
     "variance_inflation",
 ]
@@ -193,14 +200,42 @@ def variance_inflation(trial_counts: np.ndarray, pseudocount: float) -> np.ndarr
     return np.maximum(v, 1.0)
 
 
-def _concentration(trial_counts: np.ndarray, pseudocount: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(*grid, M, M)`` effective counts ``C / V`` of the chain and ``(*grid,)`` ``V``."""
+def effective_counts(trial_counts: np.ndarray, pseudocount: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(*grid, M, M)`` effective counts ``C / V`` of the chain and ``(*grid,)`` ``V``.
+
+    Args:
+        trial_counts: ``(*grid, T, M, M)`` counts of each candidate trial.
+        pseudocount: Dirichlet pseudocount (for :func:`variance_inflation`).
+    """
     v = variance_inflation(trial_counts, pseudocount)
     return trial_counts.sum(-3) / v[..., None, None], v
 
 
+def implied_tempering(concentration: np.ndarray, obs: np.ndarray) -> float:
+    """How much the model down-weights the evidence against the plug-in multinomial.
+
+    The transition-weighted mean over symbols ``i`` of ``(A_i + 1) / (n_i + A_i)`` (the
+    multinomial-to-Dirichlet-multinomial variance ratio), averaged over the grid.
+
+    Args:
+        concentration: ``(B, M, M)`` concentrations ``alpha + C / V`` (any leading grid
+            shape, flattened to ``B``).
+        obs: ``(n_obs, M, M)`` the observed counts.
+    """
+    m = obs.shape[-1]
+    n_row = obs.sum((0, -1)).astype(np.float64)  # (M,) transitions out of each symbol
+    a_row = np.asarray(concentration, dtype=np.float64).reshape(-1, m, m).sum(-1)  # (B, M)
+    frac = ((a_row + 1) / (n_row + a_row) * n_row).sum(-1) / max(n_row.sum(), 1.0)
+    return float(np.minimum(frac, 1.0).mean())
+
+
 def smooth_over_goals(
-    counts: np.ndarray, goals: np.ndarray, barrier: np.ndarray, bandwidth: float
+    counts: np.ndarray,
+    goals: np.ndarray,
+    barrier: np.ndarray | None,
+    bandwidth: float,
+    *,
+    side: np.ndarray | None = None,
 ) -> np.ndarray:
     """Counts pooled over neighbouring goals: a Gaussian kernel along the G axis (axis 0).
 
@@ -210,15 +245,23 @@ def smooth_over_goals(
     Args:
         counts: ``(n_G, ..., M, M)`` effective counts.
         goals: ``(n_G,)`` grid of G.
-        barrier: ``(...)`` theta_min of every other grid axis point (broadcast).
+        barrier: ``(...)`` theta_min of every other grid axis point (broadcast); ignored
+            when ``side`` is given.
         bandwidth: Kernel sd in radians; 0 returns the counts unchanged.
+        side: Optional ``(n_G, ...)`` bool: which side of the barrier each grid point is
+            on (e.g. a body's own infeasibility test); pooling stays within a side.
     """
     if bandwidth <= 0:
         return counts
     g = np.asarray(goals, dtype=np.float64)
     extra = counts.ndim - 3
-    b = np.broadcast_to(np.asarray(barrier, dtype=np.float64), counts.shape[1 : 1 + extra])
-    side = g.reshape((-1,) + (1,) * extra) < b[None]  # (n_G, ...)
+    if side is None:
+        b = np.broadcast_to(np.asarray(barrier, dtype=np.float64), counts.shape[1 : 1 + extra])
+        side = g.reshape((-1,) + (1,) * extra) < b[None]  # (n_G, ...)
+    else:
+        side = np.asarray(side, dtype=bool)
+        side = side.reshape((-1,) + (1,) * extra) if side.ndim == 1 else side
+        side = np.broadcast_to(side, (len(g),) + counts.shape[1 : 1 + extra])
     k = np.exp(-0.5 * ((g[:, None] - g[None, :]) / bandwidth) ** 2)  # (n_G, n_G)
     same = side[:, None] == side[None, :]  # (n_G, n_G, ...)
     w = k.reshape(k.shape + (1,) * extra) * same
@@ -365,13 +408,14 @@ def build_likelihood_table(
     body: Pendulum | None = None,
     axes: Mapping[str, Sequence[float]] | None = None,
     likelihood: DoFLikelihood | None = None,
-    num_trials: int = 8,
+    method: MethodConfig | None = None,
+    num_trials: int | None = None,
     duration: float = 60.0,
     transient: float = 10.0,
-    embedding_lags: int = 5,
-    n_neighbors: int = 10,
-    max_components: int = 8,
-    pseudocount: float = 0.5,
+    embedding_lags: int | None = None,
+    n_neighbors: int | None = None,
+    max_components: int | None = None,
+    pseudocount: float | None = None,
     tempering: float = 1.0,
     seed: int = 0,
     backend: str = "numba",
@@ -386,10 +430,16 @@ def build_likelihood_table(
         axes: ``name -> grid`` for ``"G"`` (default ``0, 0.05, ..., 0.9``) and optionally
             ``"theta_min"``, ``"mass"``, ``"length"`` (latent body axes).
         likelihood: A DoFLikelihood already fitted on the demonstration (reused so that
-            alternative models score the *same* observations).
-        num_trials: Mental simulations per grid point (>= 2 to estimate the inflation).
+            alternative models score the *same* observations; its own symbol settings
+            then apply).
+        method: The method settings (:class:`~goalbayes.symbols.MethodConfig`: embedding,
+            mixture, selection, pseudocount, candidates per goal); ``None``: the shared
+            :data:`goalbayes.symbols.DEFAULT`. Recorded in ``info["method"]``.
+        num_trials: Mental simulations per grid point (>= 2 to estimate the inflation);
+            ``None``: ``method.num_actions`` (20 in the shared configuration).
         duration, transient: Seconds per simulated action and seconds dropped.
-        embedding_lags, n_neighbors, max_components, pseudocount: Symbol settings.
+        embedding_lags, n_neighbors, max_components, pseudocount: Symbol settings that
+            override the fields of ``method`` (``None``: the method's).
         tempering: Exponent in (0, 1]; 1 (the default) is the stated model itself.
         seed: Seed of the candidates (all grid points share trial ``j``'s noise).
         backend: Simulator backend.
@@ -419,15 +469,17 @@ def build_likelihood_table(
     if body.batch_size is not None:
         raise ValueError("body must have scalar parameters")
     axes = _check_axes(axes)
+    method = resolve_method(
+        method,
+        num_actions=num_trials,
+        embedding_lags=embedding_lags,
+        n_neighbors=n_neighbors,
+        max_components=max_components,
+        pseudocount=pseudocount,
+    )
+    num_trials = method.num_actions
     if likelihood is None:
-        likelihood = DoFLikelihood.fit(
-            demonstration,
-            embedding_lags=embedding_lags,
-            n_neighbors=n_neighbors,
-            max_components=max_components,
-            pseudocount=pseudocount,
-            random_state=0,
-        )
+        likelihood = DoFLikelihood.fit(demonstration, method=method, random_state=0)
     obs = swing_observations(likelihood, demonstration)
     mesh = np.meshgrid(*axes.values(), indexing="ij")
     flat = {k: m.reshape(-1) for k, m in zip(axes, mesh, strict=True)}
@@ -449,16 +501,13 @@ def build_likelihood_table(
     shape = tuple(len(v) for v in axes.values())
     counts = likelihood.counts(cand)  # (B, trials, M, M)
     m = likelihood.n_symbols
-    eff, inflation = _concentration(counts, likelihood.pseudocount)
+    eff, inflation = effective_counts(counts, likelihood.pseudocount)
     barrier = flat.get("theta_min", np.full(len(flat["G"]), float(body.theta_min)))
     eff = smooth_over_goals(
         eff.reshape(*shape, m, m), axes["G"], barrier.reshape(shape)[0], goal_bandwidth
     ).reshape(-1, m, m)
     conc = likelihood.pseudocount + eff
     ll = dm_log_lik(conc, obs)  # (B, n_obs)
-    n_row = obs.sum((0, -1)).astype(np.float64)  # (M,) transitions out of each symbol
-    a_row = conc.sum(-1)  # (B, M)
-    frac = ((a_row + 1) / (n_row + a_row) * n_row).sum(-1) / max(n_row.sum(), 1.0)
     info = {
         "body": {k: float(getattr(body, k)) for k in _BODY_KEYS},
         "demo_body": {k: float(getattr(demonstration.body, k)) for k in _BODY_KEYS},
@@ -469,11 +518,12 @@ def build_likelihood_table(
         "n_symbols": int(m),
         "pseudocount": float(likelihood.pseudocount),
         "candidate_seed": int(seed),
+        "method": _recorded_method(likelihood, method),
         "goal_bandwidth": float(goal_bandwidth),
         "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over swings)",
         "variance_inflation": inflation.reshape(shape),
-        "implied_tempering": float(np.minimum(frac, 1.0).mean()),
-        "mean_run_length": _mean_run_length(likelihood),
+        "implied_tempering": implied_tempering(conc, obs),
+        "mean_run_length": mean_run_length(likelihood),
     }
     tms = flat.get("theta_min", float(body.theta_min))
     kin = kinematic_table(cand, flat, demonstration, tms, len(likelihood.demo_symbols[0]))
@@ -495,6 +545,20 @@ def build_likelihood_table(
     )
 
 
+def resolve_method(method: MethodConfig | None = None, **overrides: Any) -> MethodConfig:
+    """The method settings of a goal model: ``method`` (default :data:`DEFAULT`) with the
+    keyword ``overrides`` that are not ``None`` applied (validated again).
+
+    Raises:
+        ValueError: if ``method`` is not a MethodConfig or an override is invalid.
+    """
+    method = DEFAULT if method is None else method
+    if not isinstance(method, MethodConfig):
+        raise ValueError(f"method must be a MethodConfig, got {type(method).__name__}")
+    changes = {k: v for k, v in overrides.items() if v is not None}
+    return method.replace(**changes) if changes else method
+
+
 def _check_axes(axes: Mapping[str, Sequence[float]] | None) -> dict[str, np.ndarray]:
     axes = {"G": default_goal_grid()} if axes is None else dict(axes)
     if "G" not in axes:
@@ -513,7 +577,21 @@ def _check_axes(axes: Mapping[str, Sequence[float]] | None) -> dict[str, np.ndar
     return out
 
 
-def _mean_run_length(likelihood: DoFLikelihood) -> float:
+def _recorded_method(likelihood: DoFLikelihood, method: MethodConfig) -> dict[str, Any]:
+    """The settings that made the table: the likelihood's own when it was given fitted."""
+    fitted = likelihood.info.get("method")
+    if fitted is None:  # fitted without a MethodConfig: its own symbol settings
+        mix = likelihood.mixture
+        fitted = method.replace(
+            embedding_lags=int(likelihood.embedding_lags),
+            n_neighbors=int(mix.n_neighbors),
+            max_components=int(mix.max_components),
+            pseudocount=float(likelihood.pseudocount),
+        ).to_dict()
+    return dict(fitted) | {"num_actions": int(method.num_actions)}
+
+
+def mean_run_length(likelihood: DoFLikelihood) -> float:
     """Mean number of samples a symbol persists in the demonstration."""
     sym = np.concatenate(likelihood.demo_symbols)
     return float(len(sym) / max(int(np.count_nonzero(np.diff(sym))), 1))

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow import ConfigError, DemonstrationConfig, regular_grid
 
 if TYPE_CHECKING:
@@ -81,24 +82,53 @@ class GoalGridConfig(DemonstrationConfig):
 class GoalTableConfig(GoalGridConfig):
     """The imitator's mental simulations behind the goal model's likelihood table.
 
+    The method settings default to the shared configuration
+    :data:`goalbayes.symbols.DEFAULT` (docs/science.md §4.1-4.3): a config changes them only
+    with its reason in a comment; :meth:`method` returns them as one
+    :class:`~goalbayes.symbols.MethodConfig`, which the run's manifest records.
+
     Attributes:
-        num_trials: Simulated candidate actions per goal of the grid (>= 1).
+        num_trials: Simulated candidate actions per goal of the grid (>= 1); the shared
+            ``DEFAULT.num_actions``.
         candidate_duration: Seconds of each candidate action (> transient; the same
             transient is dropped as from the demonstration).
         embedding_lags: Delay-embedding lags of the symbolisation (>= 1).
+        n_neighbors: K of the K-NN distances of the Weibull-gamma mixture (>= 1).
+        max_components: Largest number of mixture components of the symbolisation (>= 1).
     """
 
-    num_trials: int = 8
+    # 20 candidates per goal (the shared DEFAULT.num_actions), not the former 8: the
+    # evidence showed no measurable difference, so no exception (tuning seeds 1000-1009,
+    # K 20, both barriers and demonstrators; notes/inference_report.md). Total variation
+    # between two candidate seeds over 20 paired demonstrations (1000-1004): median 0.032
+    # at 8 and 0.051 at 20, mean 0.071 / 0.058, max 0.366 / 0.171 (20 lower in 8 of 20
+    # pairs, Wilcoxon p = 0.84); the P(G < theta_min) targets failed on the same two of 40
+    # demonstrations at both (1006 pi/6 achieved, 1009 pi/8 failed); time 3.8-4.0 s at 8
+    # and 7.1-8.1 s at 20 (seed 1000, idle machine), within the 15-s target.
+    num_trials: int = DEFAULT.num_actions
     candidate_duration: float = 60.0
-    embedding_lags: int = 5
+    embedding_lags: int = DEFAULT.embedding_lags
+    n_neighbors: int = DEFAULT.n_neighbors
+    max_components: int = DEFAULT.max_components
 
     def validate(self) -> None:
         super().validate()
-        for name in ("num_trials", "embedding_lags"):
+        for name in ("num_trials", "embedding_lags", "n_neighbors", "max_components"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.candidate_duration <= self.transient:
             raise ConfigError("candidate_duration must exceed transient")
+
+    def method(self) -> MethodConfig:
+        """The method settings of the likelihood table: :data:`DEFAULT` with this config's
+        ``embedding_lags``, ``n_neighbors``, ``max_components`` and ``num_trials`` (as
+        ``num_actions``)."""
+        return DEFAULT.replace(
+            embedding_lags=self.embedding_lags,
+            n_neighbors=self.n_neighbors,
+            max_components=self.max_components,
+            num_actions=self.num_trials,
+        )
 
     def likelihood_table(
         self, demonstration: Trajectory, seed: int, **options: Any
@@ -109,7 +139,7 @@ class GoalTableConfig(GoalGridConfig):
             demonstration: One observed movement (a one-trial Trajectory, transient dropped).
             seed: Seed of the candidate actions.
             **options: Further keywords of :func:`goalbayes.models.goal.build_likelihood_table`
-                (``body``, ``max_components``, ``axes`` to replace ``{"G": goals}``, ...).
+                (``body``, ``axes`` to replace ``{"G": goals}``, ...).
 
         Returns:
             A :class:`~goalbayes.models.goal_table.LikelihoodTable` over ``G`` (or ``axes``).
@@ -119,10 +149,9 @@ class GoalTableConfig(GoalGridConfig):
         options.setdefault("axes", {"G": self.goals})
         return build_likelihood_table(
             demonstration,
-            num_trials=self.num_trials,
+            method=self.method(),
             duration=self.candidate_duration,
             transient=self.transient,
-            embedding_lags=self.embedding_lags,
             seed=seed,
             **options,
         )

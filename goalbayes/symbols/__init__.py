@@ -9,9 +9,18 @@ docs/science.md §4.2-4.3. Layout:
   :data:`DEFAULT`;
 * :mod:`~goalbayes.symbols.likelihood`: :class:`DoFLikelihood`, fitted once on the
   demonstration (delay embedding -> Weibull-gamma mixture -> symbols -> ``Q``), and the
-  imitator's candidate movements (:func:`simulate_candidates`, :func:`single_swings`).
+  imitator's candidate movements (:func:`simulate_candidates`, :func:`single_swings`);
+* :mod:`~goalbayes.symbols.invariance`: completion by a different body (the observed
+  angular noise, natural time, an alphabet pooled over demonstration and candidates).
 """
 
+from goalbayes.symbols.invariance import (
+    angular_noise,
+    natural_step,
+    natural_time,
+    noise_factor,
+    pooled_likelihood,
+)
 from goalbayes.symbols.likelihood import (
     DoFLikelihood,
     Movements,
@@ -19,7 +28,13 @@ from goalbayes.symbols.likelihood import (
     simulate_candidates,
     single_swings,
 )
-from goalbayes.symbols.method import DEFAULT, TASK_SETTINGS, MethodConfig
+from goalbayes.symbols.method import (
+    DEFAULT,
+    EXCEPTIONS,
+    TASK_SETTINGS,
+    MethodConfig,
+    MethodException,
+)
 from goalbayes.symbols.transitions import (
     DEFAULT_PSEUDOCOUNT,
     conditional_probabilities,
@@ -33,14 +48,21 @@ __all__ = [
     "DEFAULT",
     "DEFAULT_PSEUDOCOUNT",
     "DoFLikelihood",
+    "EXCEPTIONS",
     "MethodConfig",
+    "MethodException",
     "Movements",
     "TASK_SETTINGS",
+    "angular_noise",
     "as_movements",
     "conditional_probabilities",
     "joint_probabilities",
     "markov_log_likelihood",
     "multinomial_log_likelihood",
+    "natural_step",
+    "natural_time",
+    "noise_factor",
+    "pooled_likelihood",
     "simulate_candidates",
     "single_swings",
     "transition_counts",

@@ -6,22 +6,40 @@ the component-selection rule, ``max_components``, restarts), symbolise, count tr
 and smooth them (``pseudocount``), and, for completion and inference, simulate
 ``num_actions`` candidate actions per goal. :class:`MethodConfig` holds these settings in
 one validated, frozen object that a task passes on and records in its manifest
-(:meth:`MethodConfig.to_dict`); :data:`DEFAULT` is the shared configuration.
+(:meth:`MethodConfig.to_dict`; an experiment config declares it with ``method()``).
 
-:data:`TASK_SETTINGS` records what each task ran before the shared configuration existed,
-with its provenance, so that a task that keeps another value can point at the evidence:
+**What is shared.** :data:`DEFAULT` is the one configuration every task runs unless it is
+listed in :data:`EXCEPTIONS`: embedding lags 5, K = 20, AIC over M <= 8 (no
+effective-sample-size correction), one start per M, Theiler window 0, distances in the
+reference set's RMS unit, pseudocount 0.5 (the Jeffreys prior), 20 candidate actions per
+goal. It is the completion setting, the one validated on held-out seeds: chosen on
+demonstration seeds 1-3 of Fig. 10 (development range), then frozen and run on the
+held-out seeds 10000-10019, where every imitator body got the correct sign on 20 of 20
+seeds (median t 58.2 / 37.2 / 42.8 for the same pendulum, mass 4 and length 2;
+notes/completion_report.md). The goal model (inference) now runs it too: its former
+K = 10 was chosen on seeds 100-109 for a tempered model that no longer exists. Its former 8
+candidates per goal were compared with 20 on tuning seeds 1000-1009 (K 20): no
+difference in the stability of the posterior between two candidate seeds (median total
+variation 0.032 vs 0.051, max 0.366 vs 0.171, Wilcoxon p = 0.84 over 20 pairs) or in the
+targets (the same 2 of 40 demonstrations failed), at twice the time (4 s vs 8 s), so it
+takes the shared 20 rather than an exception. Its held-out targets at this configuration
+are in notes/inference_report.md (seeds 11000-11019). The spread of the AIC alphabet at
+this setting is in notes/dimension_report.md ("Shared configuration" section, seeds
+11000-11019).
 
-* ``recognition`` (Fig. 6): K 3, 20 lags (the paper's lags; K 3 picked so that the
-  dimension classifier lands near the paper's accuracy, notes/recognition_report.md);
-* ``completion`` (Figs. 10-12): K 20, 5 lags (picked on demonstration seeds 1-3 of
-  Fig. 10), 20 actions per goal;
-* ``inference`` (the goal posterior): K 10, 5 lags (picked on demonstration seeds
-  100-109), 8 mental simulations per grid point.
+**Exceptions** (:data:`EXCEPTIONS`, each with its reason and the seeds of its evidence):
 
-Each uses AIC over ``M <= 8`` and pseudocount 0.5 (the Jeffreys prior). :data:`DEFAULT`
-equals the inference setting (with 20 actions per goal), the one checked by SBC; the
-component-selection rule is AIC until the measurements in ``notes/dimension_report.md``
-(held-out seeds) settle the corrected rule.
+* ``recognition`` (Fig. 6): K 3, 20 lags (the paper's lags). The shared setting fails the
+  recognition bar: balanced accuracy of the pointwise dimension 57.3 +- 2.1 % on the
+  held-out seeds 11000-11019 (59.5 % on development seeds 0-4) against 94.9 +- 2.1 % at
+  K 3 / lags 20 (energy 93.9 %); either override alone stays near 75 %
+  (:data:`goalbayes.recognition_study.METHOD`, notes/recognition_report.md).
+* ``sbc_goal``: 6 candidates per goal instead of 20, for cost only (200 replicates, each
+  with its own candidates); the symbol settings are the shared ones.
+
+:data:`TASK_SETTINGS` keeps what each task ran before the shared configuration existed
+(recognition K 3 / lags 20; completion K 20 / lags 5, 20 actions; inference K 10 / lags 5,
+8 candidates), so that an old run's numbers can be traced to their settings.
 """
 
 from __future__ import annotations
@@ -35,7 +53,7 @@ from goalbayes._validation import Interval, StrOptions, validate_params
 from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.dimension.selection import CRITERIA
 
-__all__ = ["DEFAULT", "TASK_SETTINGS", "MethodConfig"]
+__all__ = ["DEFAULT", "EXCEPTIONS", "TASK_SETTINGS", "MethodConfig", "MethodException"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,7 +97,7 @@ class MethodConfig:
     }
 
     embedding_lags: int = 5
-    n_neighbors: int = 10
+    n_neighbors: int = 20
     n_components: int | str = "aic"
     max_components: int = 8
     autocorrelation_time: str | float | None = None
@@ -123,10 +141,56 @@ class MethodConfig:
         )
 
 
-#: The shared configuration (module docstring).
-DEFAULT = MethodConfig()
+@dataclasses.dataclass(frozen=True)
+class MethodException:
+    """A task that runs another configuration than :data:`DEFAULT`, and why.
 
-#: What each task ran before :data:`DEFAULT` existed (module docstring).
+    Attributes:
+        method: The configuration the task runs.
+        reason: Why, with the evidence and the seeds it was measured on.
+    """
+
+    method: MethodConfig
+    reason: str
+
+    def differences(self) -> dict[str, tuple[Any, Any]]:
+        """``field -> (shared value, this task's value)`` for every field that differs."""
+        ours, shared = self.method.to_dict(), DEFAULT.to_dict()
+        return {k: (shared[k], v) for k, v in ours.items() if shared[k] != v}
+
+
+#: The shared configuration (module docstring): the completion setting validated on the
+#: held-out seeds 10000-10019 (notes/completion_report.md).
+DEFAULT = MethodConfig(
+    embedding_lags=5,
+    n_neighbors=20,
+    n_components="aic",
+    max_components=8,
+    autocorrelation_time=None,
+    n_init=1,
+    theiler=0,
+    scale="rms",
+    pseudocount=0.5,
+    num_actions=20,
+)
+
+#: Tasks that keep another configuration, with their reasons (module docstring).
+EXCEPTIONS: dict[str, MethodException] = {
+    "recognition": MethodException(
+        DEFAULT.replace(embedding_lags=20, n_neighbors=3),
+        "Fig. 6 keeps the paper's 20 lags and K 3: at the shared setting the pointwise "
+        "dimension's balanced accuracy is 57.3 +- 2.1 % on held-out seeds 11000-11019, at "
+        "K 3 / lags 20 94.9 +- 2.1 % (energy 93.9 %); either override alone stays near 75 % "
+        "(goalbayes.recognition_study.METHOD, notes/recognition_report.md).",
+    ),
+    "sbc_goal": MethodException(
+        DEFAULT.replace(num_actions=6),
+        "cost only: 200 SBC replicates each simulate their own candidates (10 goals x 6 x "
+        "40 s took 451 s); 20 x 60 s would take about 5 times as long.",
+    ),
+}
+
+#: What each task ran before :data:`DEFAULT` existed (module docstring; a record only).
 TASK_SETTINGS: dict[str, MethodConfig] = {
     "recognition": MethodConfig(embedding_lags=20, n_neighbors=3),
     "completion": MethodConfig(embedding_lags=5, n_neighbors=20, num_actions=20),

@@ -40,7 +40,14 @@ if TYPE_CHECKING:
     from goalbayes.workflow.cache import Cache
     from goalbayes.workflow.executors import Executor
 
-__all__ = ["RunDir", "RunLock", "is_run_directory", "manifest", "remove_stale_temporaries"]
+__all__ = [
+    "RunDir",
+    "RunLock",
+    "is_run_directory",
+    "manifest",
+    "method_record",
+    "remove_stale_temporaries",
+]
 
 _KEY_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-=.+")
 #: The name pattern of :func:`~goalbayes.workflow.files.atomic_write_bytes`'s temporaries
@@ -94,6 +101,25 @@ def manifest(seed: int, **extra: Any) -> dict[str, Any]:
         "argv": list(sys.argv),
         **extra,
     }
+
+
+def method_record(config: Any) -> dict[str, Any] | None:
+    """The method configuration a run used, for its manifest, or ``None``.
+
+    An experiment config that runs the DoF-dynamics method declares it with a ``method()``
+    returning a :class:`~goalbayes.symbols.MethodConfig` (docs/design.md §2); its
+    ``to_dict()`` is recorded. Configs without ``method()``, or whose ``method()`` returns
+    something else (e.g. a plain dict of a study's own settings), record nothing.
+    (Duck-typed, so the workflow layer does not import the method's package.)
+    """
+    fn = getattr(config, "method", None)
+    if not callable(fn):
+        return None
+    value = fn()
+    to_dict = getattr(value, "to_dict", None)
+    if type(value).__name__ != "MethodConfig" or not callable(to_dict):
+        return None
+    return dict(to_dict())
 
 
 def _json_object(path: Path) -> dict[str, Any] | None:

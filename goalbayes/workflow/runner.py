@@ -6,7 +6,9 @@ An experiment is a module with a frozen config dataclass (a subclass of
 ``main(config, run: RunDir) -> dict`` that writes its figures and tables into ``run`` and
 returns the headline numbers. :func:`execute` makes the run directory and writes
 ``config.json`` (the effective config), ``manifest.json`` (versions, git commit, seed, wall
-time) and ``summary.json`` (what ``main`` returned), each atomically.
+time and, when the config declares one with ``method()``, the method configuration
+:func:`~goalbayes.workflow.rundir.method_record`) and ``summary.json`` (what ``main``
+returned), each atomically.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from goalbayes.workflow.rundir import (
     RunLock,
     is_run_directory,
     manifest,
+    method_record,
     remove_stale_temporaries,
 )
 
@@ -134,12 +137,15 @@ def execute(
             else:
                 shutil.rmtree(cells, ignore_errors=True)
         run.write_json("config.json", effective)
+        method = method_record(config)  # before the run: a failing method() costs nothing
         start = time.perf_counter()
         started = _dt.datetime.now(_dt.UTC).isoformat()
         summary = dict(main(config, run))
         wall = time.perf_counter() - start
         run.write_json("summary.json", summary)
         extra: dict[str, Any] = {"cells": dict(run.cell_stats)}
+        if method is not None:
+            extra["method"] = method
         if executor is not None:
             extra.update(executor.describe())
         if cache is not None:

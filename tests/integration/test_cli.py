@@ -138,7 +138,8 @@ def test_run_with_processes_matches_serial_and_writes_manifest(tmp_path, capsys,
     assert cfg["experiment"] == "fig10_completion" and cfg["num_actions"] == 2  # smoke
     man = json.loads((out / "manifest.json").read_text())
     assert man["executor"] == "processes" and man["workers"] == 2
-    assert man["cells"]["computed"] == len(list((out / "cells" / "fig10").glob("*.npz")))
+    # one grid per imitator scored in its own alphabet (cells/fig10-<body>-invariant/)
+    assert man["cells"]["computed"] == len(list((out / "cells").glob("fig10*/*.npz")))
     ref_run, ref_summary = fig10_smoke
     got = json.loads((out / "summary.json").read_text())
     want = json.loads(json.dumps(ref_summary))

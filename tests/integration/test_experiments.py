@@ -251,6 +251,16 @@ def test_goal_experiments_share_the_goal_settings(name):
         assert config.replace(theta_min=0.0).theta_min == 0.0
 
 
+@pytest.mark.parametrize("name", (*GOAL_EXPERIMENTS, "model_comparison"))
+def test_goal_experiments_run_the_shared_method(name):
+    from goalbayes.symbols import DEFAULT
+    from goalbayes.symbols.method import EXCEPTIONS
+
+    method = experiments.load(name).Config().method()
+    want = EXCEPTIONS[name].method if name in EXCEPTIONS else DEFAULT
+    assert method == want
+
+
 def test_goal_table_settings_reach_the_table():
     config = experiments.load("goal_targets").Config().smoke().replace(tempering=0.5)
     demo = config.demonstration(config.goal_failed, seed=3)
@@ -262,8 +272,10 @@ def test_goal_table_settings_reach_the_table():
         "transient": config.transient,
         "embedding_lags": config.embedding_lags,
         "candidate_seed": 4,
+        "method": config.method().to_dict(),
     }
     assert {k: table.info[k] for k in want} == want
+    assert table.info["method"]["n_neighbors"] == config.n_neighbors
 
 
 def test_goal_posterior_reads_the_observed_body(tmp_path):
@@ -287,6 +299,10 @@ def test_goal_posterior_reads_the_observed_body(tmp_path):
 
 def test_goal_posterior(smoke_run):
     run, s = smoke_run("goal_posterior")
+    # the manifest records the method configuration of the run (here the smoke config's)
+    manifest = json.loads((run / "manifest.json").read_text())
+    method = experiments.load("goal_posterior").Config().smoke().method()
+    assert manifest["method"] == method.to_dict() and method.num_actions == 3
     assert 0.0 <= s["p_goal_below_theta_min"] <= 1.0
     assert sum(s["grid_posterior"]) == pytest.approx(1.0)
     assert len(s["grid_posterior"]) == len(s["grid"])

@@ -149,6 +149,7 @@ def test_stale_temporaries_removed_and_corrupt_cells_of_fig10_recomputed(tmp_pat
     out = tmp_path / "r"
     shutil.copytree(shared.path, out)
     cells = sorted((out / "cells" / "fig10").glob("*.npz"))
+    every_cell = list((out / "cells").glob("fig10*/*.npz"))  # with the -<body>-invariant grids
     (cells[0].parent / f".same-b000.npz.abcd1234{TEMP_SUFFIX}").write_bytes(b"half")
     cells[1].write_bytes(b"not an npz")  # e.g. a disk error, never a kill
     cells[2].write_bytes(cells[2].read_bytes()[:-40])  # truncated
@@ -157,7 +158,7 @@ def test_stale_temporaries_removed_and_corrupt_cells_of_fig10_recomputed(tmp_pat
     run, second = execute(fig10_completion.NAME, fig10_completion.main, cfg, out)
     assert not list(run.path.rglob(f".*{TEMP_SUFFIX}"))
     manifest = json.loads((run / "manifest.json").read_text())
-    assert manifest["cells"] == {"computed": 3, "resumed": len(cells) - 3}
+    assert manifest["cells"] == {"computed": 3, "resumed": len(every_cell) - 3}
     first, second = dict(first), dict(second)
     first.pop("timing_s"), second.pop("timing_s")
     assert json.loads(json.dumps(first)) == json.loads(json.dumps(second))

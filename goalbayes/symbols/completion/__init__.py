@@ -17,24 +17,43 @@ The science shared by the completion experiments (paper 4.1-4.3; docs/science.md
 (:class:`goalbayes.workflow.DemonstrationConfig`: the goal-failed demonstrator runs G = 0,
 the goal-achieved one G = theta_min) with the imitator's grid and the method settings of
 completion.
+
+:class:`CompletionStudyConfig` adds the body-invariance option of Fig. 10's study (the
+imitator's noise matched to the demonstration, its actions sampled in natural time, an
+alphabet pooled over demonstration and candidates; :mod:`goalbayes.symbols.invariance`,
+:mod:`~goalbayes.symbols.completion.bodies`, notes/body_invariance_report.md).
 """
 
+from goalbayes.symbols.completion.bodies import (
+    imitator_plan,
+    observed_length,
+    pooled_demo_likelihood,
+)
 from goalbayes.symbols.completion.cells import (
     CandidateCell,
+    ImitatorPlan,
     add_cell_times,
     candidate_cells,
     candidate_seed,
+    cell_candidates,
     completion_cells,
     counts_cell,
     shared_counts_cell,
     single_shot_cell,
     stack_counts,
 )
-from goalbayes.symbols.completion.config import CONDITIONS, CompletionConfig
+from goalbayes.symbols.completion.config import (
+    BODY_INVARIANCE,
+    CONDITIONS,
+    INVARIANCE_MEASURES,
+    CompletionConfig,
+    CompletionStudyConfig,
+)
 from goalbayes.symbols.completion.study import (
     completion_study,
     curves_from_counts,
     demo_likelihood,
+    demo_likelihood_fields,
     mixture_summary,
     model_direction,
     plot_curves,
@@ -43,21 +62,30 @@ from goalbayes.symbols.completion.study import (
 from goalbayes.workflow.timing import Timer
 
 __all__ = [
+    "BODY_INVARIANCE",
     "CONDITIONS",
+    "INVARIANCE_MEASURES",
     "CandidateCell",
     "CompletionConfig",
+    "CompletionStudyConfig",
+    "ImitatorPlan",
     "Timer",
     "add_cell_times",
     "candidate_cells",
     "candidate_seed",
+    "cell_candidates",
     "completion_cells",
     "completion_study",
     "counts_cell",
     "curves_from_counts",
     "demo_likelihood",
+    "demo_likelihood_fields",
+    "imitator_plan",
     "mixture_summary",
     "model_direction",
+    "observed_length",
     "plot_curves",
+    "pooled_demo_likelihood",
     "shared_counts_cell",
     "single_shot_cell",
     "split_test",

@@ -23,6 +23,7 @@ from goalbayes import features as _features
 from goalbayes.features import delay_embed
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
 from goalbayes.symbols.completion.config import CompletionConfig
+from goalbayes.symbols.invariance import natural_time
 from goalbayes.symbols.likelihood import DoFLikelihood, as_movements, single_swings
 from goalbayes.symbols.transitions import transition_counts
 from goalbayes.workflow.cache import Cache, source_digest
@@ -31,8 +32,10 @@ from goalbayes.workflow.timing import Timer
 
 __all__ = [
     "CandidateCell",
+    "ImitatorPlan",
     "add_cell_times",
     "candidate_cells",
+    "cell_candidates",
     "candidate_seed",
     "completion_cells",
     "counts_cell",
@@ -61,13 +64,49 @@ def _body_fields(body: Pendulum) -> dict[str, float]:
 
 
 @dataclasses.dataclass(frozen=True)
+class ImitatorPlan:
+    """How one imitator body simulates its candidates under the body-invariance measures
+    (:func:`goalbayes.symbols.completion.imitator_plan`; :mod:`goalbayes.symbols.invariance`).
+
+    Attributes:
+        body: The imitator's pendulum, its ``noise_std`` matched when ``"noise"`` applies.
+        duration, transient: Simulated and dropped seconds (lengthened by
+            ``sample_step / dt`` in natural time, so that ``num_samples`` samples fit).
+        sample_step: Resampling step of the candidates (s), or None (the simulation's).
+        num_samples: Samples of each candidate after resampling (the demonstration's).
+        noise_factor: The estimated noise factor (None when ``"noise"`` does not apply).
+        measures: The measures applied, sorted.
+    """
+
+    body: Pendulum
+    duration: float
+    transient: float
+    sample_step: float | None = None
+    num_samples: int | None = None
+    noise_factor: float | None = None
+    measures: tuple[str, ...] = ()
+
+    def record(self) -> dict[str, Any]:
+        """JSON-able summary: the measures, noise factor, sampling step, body."""
+        return {
+            "measures": list(self.measures),
+            "noise_factor": self.noise_factor,
+            "sample_step": self.sample_step,
+            "num_samples": self.num_samples,
+            "body": _body_fields(self.body),
+        }
+
+
+@dataclasses.dataclass(frozen=True)
 class CandidateCell:
     """One grid cell: the ``num_actions`` simulated actions of one goal on one body.
 
     Goal ``index`` ``b`` uses trials ``b n .. (b+1) n - 1`` of ``seed`` (independent
     candidates) or trials ``0 .. n - 1`` (common random numbers), exactly the trials
     :func:`goalbayes.symbols.likelihood.simulate_candidates` gives that goal, so a cell is
-    reproducible on its own, on any worker.
+    reproducible on its own, on any worker. With ``sample_step`` the simulated actions
+    (cached as simulated) are resampled every ``sample_step`` s to ``num_samples`` samples
+    (:func:`goalbayes.symbols.invariance.natural_time`).
     """
 
     body: Pendulum
@@ -83,6 +122,8 @@ class CandidateCell:
     single_swing: bool = False
     pooled: bool = False
     cache: Cache | None = None
+    sample_step: float | None = None
+    num_samples: int | None = None
 
     def simulation_fields(self) -> dict[str, Any]:
         """Every setting that determines the cell's simulated actions (the cache key)."""
@@ -119,8 +160,17 @@ class CandidateCell:
 def _cell_candidates(cell: CandidateCell) -> tuple[Trajectory, bool]:
     """The cell's simulated actions, from the cache when possible; ``(traj, hit)``."""
     if cell.cache is None:
-        return cell.simulate(), False
-    return cell.cache.lookup("candidates", cell.simulation_fields(), cell.simulate)
+        traj, hit = cell.simulate(), False
+    else:
+        traj, hit = cell.cache.lookup("candidates", cell.simulation_fields(), cell.simulate)
+    if cell.sample_step is not None:
+        traj = natural_time(traj, cell.sample_step, int(cell.num_samples))
+    return traj, hit
+
+
+def cell_candidates(cell: CandidateCell) -> Trajectory:
+    """The cell's actions as the likelihood sees them (through the cache, resampled)."""
+    return _cell_candidates(cell)[0]
 
 
 def counts_cell(likelihood: DoFLikelihood, cell: CandidateCell) -> dict[str, Any]:
@@ -227,6 +277,7 @@ def candidate_cells(
     *,
     theta_min: float | None = None,
     prefix: str = "",
+    plan: ImitatorPlan | None = None,
     **extra: Any,
 ) -> list[tuple[str, CandidateCell]]:
     """The ``(key, cell)`` pairs of one body's goal grid, keys ``<prefix><condition>-bNNN``.
@@ -238,9 +289,15 @@ def candidate_cells(
         seed: Seed of the body's candidates (see :func:`candidate_seed`).
         theta_min: The imitator's hypothetical bound (default: the true one).
         prefix: Prefix of the cell keys.
+        plan: The body-invariance plan of the body (its body, timing and resampling), or
+            None (the condition's body, the config's timing).
         **extra: Further :class:`CandidateCell` fields.
     """
-    body = config.imitator_body(condition, theta_min)
+    body = config.imitator_body(condition, theta_min) if plan is None else plan.body
+    duration = config.duration if plan is None else plan.duration
+    transient = config.transient if plan is None else plan.transient
+    if plan is not None and plan.sample_step is not None:
+        extra = {"sample_step": plan.sample_step, "num_samples": plan.num_samples, **extra}
     return [
         (
             f"{prefix}{condition}-b{b:03d}",
@@ -250,8 +307,8 @@ def candidate_cells(
                 index=b,
                 num_actions=config.num_actions,
                 seed=seed,
-                duration=config.duration,
-                transient=config.transient,
+                duration=duration,
+                transient=transient,
                 dt=config.dt,
                 common_random_numbers=config.common_random_numbers,
                 backend=config.backend,

@@ -1,6 +1,8 @@
-"""The completion experiments' settings: the imitator bodies and :class:`CompletionConfig`.
+"""The completion experiments' settings: the imitator bodies, :class:`CompletionConfig` and
+:class:`CompletionStudyConfig` (with the body-invariance option of Fig. 10's study).
 
-See :mod:`goalbayes.symbols.completion` (docs/science.md §3-4).
+See :mod:`goalbayes.symbols.completion` (docs/science.md §3-4) and
+:mod:`goalbayes.symbols.invariance` (notes/body_invariance_report.md).
 """
 
 from __future__ import annotations
@@ -10,11 +12,17 @@ import dataclasses
 import numpy as np
 
 from goalbayes.sim import Pendulum, Trajectory
-from goalbayes.symbols.method import TASK_SETTINGS, MethodConfig
+from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow.config import ConfigError, DemonstrationConfig, regular_grid
 from goalbayes.workflow.seeds import child_seed
 
-__all__ = ["CONDITIONS", "CompletionConfig"]
+__all__ = [
+    "BODY_INVARIANCE",
+    "CONDITIONS",
+    "INVARIANCE_MEASURES",
+    "CompletionConfig",
+    "CompletionStudyConfig",
+]
 
 #: The imitator's pendulums of paper 4.3: condition -> (mass, length).
 CONDITIONS: dict[str, tuple[float, float]] = {
@@ -24,8 +32,14 @@ CONDITIONS: dict[str, tuple[float, float]] = {
 }
 
 
+#: Which imitator bodies the body-invariance measures apply to (:class:`CompletionStudyConfig`).
+BODY_INVARIANCE = ("none", "different", "all")
+#: The measures of :mod:`goalbayes.symbols.invariance`.
+INVARIANCE_MEASURES = ("alphabet", "noise", "time")
+
+
 # =========================================================================== configs
-_METHOD = TASK_SETTINGS["completion"]
+_METHOD = DEFAULT
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,8 +64,9 @@ class CompletionConfig(DemonstrationConfig):
     goal_max: float = 0.9
     num_actions: int = _METHOD.num_actions
     conditions: tuple[str, ...] = ("same", "mass4", "length2")
-    # The method settings are the completion task's of goalbayes.symbols.TASK_SETTINGS,
-    # chosen by evidence, not the paper's (lags 20, K 10): over demonstration seeds 1-3 of
+    # The method settings are the shared goalbayes.symbols.DEFAULT (the values completion
+    # ran before, TASK_SETTINGS["completion"]), chosen by evidence, not the paper's
+    # (lags 20, K 10): over demonstration seeds 1-3 of
     # Fig. 10 (20 actions per goal), lags 20 / K 10 gave the wrong sign for the (4, 1) and
     # (1, 2) imitators on 3 of 4 condition-seeds measured, lags 5 / K 20 the right sign on
     # 8 of 9 with the same-pendulum t unchanged (37-67). See completion_ablations, and
@@ -97,7 +112,7 @@ class CompletionConfig(DemonstrationConfig):
 
     def method(self) -> MethodConfig:
         """The method settings as a :class:`~goalbayes.symbols.MethodConfig` (for records)."""
-        return TASK_SETTINGS["completion"].replace(
+        return DEFAULT.replace(
             embedding_lags=self.embedding_lags,
             n_neighbors=self.n_neighbors,
             max_components=self.max_components,
@@ -105,11 +120,15 @@ class CompletionConfig(DemonstrationConfig):
             num_actions=self.num_actions,
         )
 
-    def imitator_body(self, condition: str, theta_min: float | None = None) -> Pendulum:
-        """The imitator's pendulum of ``condition``, with its own (hypothetical) bound."""
+    def imitator_body(
+        self, condition: str, theta_min: float | None = None, noise_std: float | None = None
+    ) -> Pendulum:
+        """The imitator's pendulum of ``condition``, with its own (hypothetical) bound and
+        torque noise (default: the demonstrator's ``noise_std``)."""
         mass, length = CONDITIONS[condition]
         tm = self.theta_min if theta_min is None else theta_min
-        return Pendulum(mass=mass, length=length, theta_min=tm, noise_std=self.noise_std)
+        noise = self.noise_std if noise_std is None else noise_std
+        return Pendulum(mass=mass, length=length, theta_min=tm, noise_std=noise)
 
     def demo_seed(self, goal: float) -> int:
         """Seed of the demonstration with goal ``goal``."""
@@ -121,3 +140,57 @@ class CompletionConfig(DemonstrationConfig):
         """The completion demonstration (seed :meth:`demo_seed`), transient dropped."""
         g = self.demo_goal if goal is None else goal
         return self.demonstration(g, self.demo_seed(g), num_trials=num_trials, duration=duration)
+
+
+@dataclasses.dataclass(frozen=True)
+class CompletionStudyConfig(CompletionConfig):
+    """Fig. 10's study settings: :class:`CompletionConfig` plus the body-invariance option.
+
+    The option (:mod:`goalbayes.symbols.invariance`, notes/body_invariance_report.md) is
+    what the imitator does when its body differs from the demonstrator's: it sets its
+    torque noise from the demonstration's observed angular noise (``"noise"``), samples its
+    actions in natural time (``"time"``: every ``dt sqrt(l / l_demo)``), and symbolises
+    with an alphabet fitted on the demonstration's and its candidates' K-NN distance rows
+    together (``"alphabet"``). With ``body_invariance = "none"`` the study is exactly
+    :func:`~goalbayes.symbols.completion.completion_study` of :class:`CompletionConfig`;
+    the default ``"different"`` leaves the same-body imitator exactly as with ``"none"``.
+
+    Attributes:
+        body_invariance: Which imitator bodies use the measures: none (the
+            demonstration's alphabet, the demonstrator's noise and the simulation's
+            sampling for every body, the method before issue 14), different (the default:
+            bodies whose mass or length differ from the demonstrator's; the same body as
+            with none), all (every body, the same one too).
+        invariance_measures: Which measures: alphabet, noise, time (any non-empty subset).
+    """
+
+    # "different" is the default by issue 14's decision rule: on the held-out demonstrations
+    # 11000-11019 (20 actions per goal, same candidate random numbers) it gave the correct
+    # sign on 20/20 seeds for mass 4 and length 2 with median t 67.9 and 68.3, against
+    # 17/20 (median 43.5) and 20/20 (43.0) with "none", higher t on 19 of 20 seeds in each
+    # (notes/body_invariance_report.md). Nothing was chosen on those seeds; the measures
+    # were fixed on seeds 1000-1009 (notes/body_invariance_report.md, options b-d).
+    body_invariance: str = "different"
+    invariance_measures: tuple[str, ...] = INVARIANCE_MEASURES
+
+    def validate(self) -> None:
+        super().validate()
+        if self.body_invariance not in BODY_INVARIANCE:
+            raise ConfigError(
+                f"body_invariance must be one of {', '.join(BODY_INVARIANCE)}, "
+                f"got {self.body_invariance!r}"
+            )
+        unknown = sorted(set(self.invariance_measures) - set(INVARIANCE_MEASURES))
+        if unknown or not self.invariance_measures:
+            raise ConfigError(
+                "invariance_measures must be a non-empty subset of "
+                f"{', '.join(INVARIANCE_MEASURES)}, got {list(self.invariance_measures)}"
+            )
+
+    def invariance_measures_of(self, condition: str) -> frozenset[str]:
+        """The measures applied to the imitator of ``condition`` (empty: today's method)."""
+        demo = self.demo_body()
+        same = CONDITIONS[condition] == (float(demo.mass), float(demo.length))
+        if self.body_invariance == "all" or (self.body_invariance == "different" and not same):
+            return frozenset(self.invariance_measures)
+        return frozenset()

@@ -5,21 +5,26 @@ See :mod:`goalbayes.symbols.completion` (docs/science.md §4.2-4.3).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from scipy import stats
 
+from goalbayes.symbols.completion.bodies import imitator_plan, pooled_demo_likelihood
 from goalbayes.symbols.completion.cells import (
+    ImitatorPlan,
     _body_fields,
     _scoring_code,
     add_cell_times,
+    candidate_cells,
+    candidate_seed,
     completion_cells,
     counts_cell,
     stack_counts,
 )
-from goalbayes.symbols.completion.config import CompletionConfig
+from goalbayes.symbols.completion.config import CompletionConfig, CompletionStudyConfig
 from goalbayes.symbols.likelihood import DoFLikelihood, single_swings
 from goalbayes.workflow.cache import Cache, cached, source_digest
 from goalbayes.workflow.seeds import child_seed
@@ -29,6 +34,7 @@ __all__ = [
     "completion_study",
     "curves_from_counts",
     "demo_likelihood",
+    "demo_likelihood_fields",
     "mixture_summary",
     "model_direction",
     "plot_curves",
@@ -50,6 +56,36 @@ def curves_from_counts(likelihood: DoFLikelihood, counts: np.ndarray) -> dict[st
 
 
 # =========================================================================== demonstration
+def demo_likelihood_fields(
+    config: CompletionConfig,
+    *,
+    goal: float | None = None,
+    num_trials: int = 1,
+    single_swing: bool = False,
+    duration: float | None = None,
+) -> dict[str, Any]:
+    """Every field that determines :func:`demo_likelihood`'s result (its cache key)."""
+    g = config.demo_goal if goal is None else float(goal)
+    return {
+        "kind": "demo_likelihood",
+        "code": source_digest(*_scoring_code()),
+        "body": _body_fields(config.demo_body()),
+        "goal": g,
+        "seed": config.demo_seed(g),
+        "num_trials": num_trials,
+        "single_swing": single_swing,
+        "duration": config.duration if duration is None else duration,
+        "transient": config.transient,
+        "dt": config.dt,
+        "backend": config.backend,
+        "embedding_lags": config.embedding_lags,
+        "n_neighbors": config.n_neighbors,
+        "max_components": config.max_components,
+        "pseudocount": config.pseudocount,
+        "random_state": child_seed(config.seed, "mixture") % (2**32),
+    }
+
+
 def demo_likelihood(
     config: CompletionConfig,
     timer: Timer,
@@ -70,24 +106,9 @@ def demo_likelihood(
     """
     g = config.demo_goal if goal is None else float(goal)
     random_state = child_seed(config.seed, "mixture") % (2**32)
-    fields = {
-        "kind": "demo_likelihood",
-        "code": source_digest(*_scoring_code()),
-        "body": _body_fields(config.demo_body()),
-        "goal": g,
-        "seed": config.demo_seed(g),
-        "num_trials": num_trials,
-        "single_swing": single_swing,
-        "duration": config.duration if duration is None else duration,
-        "transient": config.transient,
-        "dt": config.dt,
-        "backend": config.backend,
-        "embedding_lags": config.embedding_lags,
-        "n_neighbors": config.n_neighbors,
-        "max_components": config.max_components,
-        "pseudocount": config.pseudocount,
-        "random_state": random_state,
-    }
+    fields = demo_likelihood_fields(
+        config, goal=g, num_trials=num_trials, single_swing=single_swing, duration=duration
+    )
 
     def compute() -> dict[str, Any]:
         with timer("simulate_demonstration"):
@@ -155,6 +176,12 @@ def model_direction(curve: np.ndarray, goals: np.ndarray, bound: float) -> dict[
 def completion_study(config: CompletionConfig, run: Any, timer: Timer, *, name: str = "fig10"):
     """Fig. 10's computation: fit the demonstration, score every (body, goal) cell.
 
+    With a :class:`CompletionStudyConfig` whose ``body_invariance`` applies to a
+    condition, that imitator simulates by its :func:`imitator_plan` and, with
+    ``"alphabet"``, is scored in the pooled alphabet (:func:`pooled_demo_likelihood`); its
+    cells form their own grid ``<name>-<condition>-invariant``. The other conditions are
+    computed exactly as with a plain :class:`CompletionConfig` (one grid ``<name>``).
+
     Args:
         config: The completion settings.
         run: A run directory (:class:`goalbayes.workflow.RunDir`): its ``grid`` runs
@@ -163,21 +190,59 @@ def completion_study(config: CompletionConfig, run: Any, timer: Timer, *, name: 
         name: Name of the grid (the folder ``cells/<name>/``).
 
     Returns:
-        ``{"likelihood": DoFLikelihood, "mimic": {condition: (B, n)}, "model":
-        {condition: (B,)}, "conditions": {condition: split_test record},
+        ``{"likelihood": DoFLikelihood, "likelihoods": {condition: DoFLikelihood},
+        "invariance": {condition: ImitatorPlan.record() or None}, "mimic": {condition:
+        (B, n)}, "model": {condition: (B,)}, "conditions": {condition: split_test record},
         "model_direction": {condition: model_direction record}}``.
     """
     likelihood = demo_likelihood(config, timer, run.cache)["likelihood"]
     goals = config.goals
-    cells = completion_cells(config, run.cache)
-    with timer("grid_wall"):
-        results = run.grid(counts_cell, likelihood, cells, name=name)
+    plans: dict[str, ImitatorPlan | None] = dict.fromkeys(config.conditions)
+    demo = None
+    if isinstance(config, CompletionStudyConfig) and config.body_invariance != "none":
+        demo = config.demo_actions()
+        with timer("imitator_plan"):
+            plans = {c: imitator_plan(config, c, demo) for c in config.conditions}
+    plain = [c for c in config.conditions if plans[c] is None]
+    liks: dict[str, DoFLikelihood] = dict.fromkeys(plain, likelihood)
+    results: dict[str, Any] = {}
+    keys: dict[str, list[str]] = {}
+    if plain:
+        cells = completion_cells(dataclasses.replace(config, conditions=tuple(plain)), run.cache)
+        with timer("grid_wall"):
+            results.update(run.grid(counts_cell, likelihood, cells, name=name))
+        for cond in plain:
+            keys[cond] = [k for k, _ in cells if k.startswith(f"{cond}-")]
+    for cond in config.conditions:
+        plan = plans[cond]
+        if plan is None:
+            continue
+        cells = candidate_cells(
+            config, run.cache, cond, candidate_seed(config, cond, None), plan=plan
+        )
+        liks[cond] = likelihood
+        if "alphabet" in plan.measures:
+            with timer("pooled_alphabet"):
+                liks[cond] = pooled_demo_likelihood(
+                    config,
+                    likelihood,
+                    demo_likelihood_fields(config),
+                    demo,
+                    cond,
+                    [c for _, c in cells],
+                    run.cache,
+                )
+        with timer("grid_wall"):
+            results.update(
+                run.grid(counts_cell, liks[cond], cells, name=f"{name}-{cond}-invariant")
+            )
+        keys[cond] = [k for k, _ in cells]
     add_cell_times(timer, results, run.cache)
-    out: dict[str, Any] = {"likelihood": likelihood, "mimic": {}, "model": {}}
+    out: dict[str, Any] = {"likelihood": likelihood, "likelihoods": liks, "mimic": {}, "model": {}}
+    out["invariance"] = {c: (None if p is None else p.record()) for c, p in plans.items()}
     out["conditions"], out["model_direction"] = {}, {}
     for cond in config.conditions:
-        keys = [k for k, _ in cells if k.startswith(f"{cond}-")]
-        res = curves_from_counts(likelihood, stack_counts(results, keys))
+        res = curves_from_counts(liks[cond], stack_counts(results, keys[cond]))
         out["mimic"][cond] = res["mimic"]
         out["model"][cond] = res["model"][:, 0]
         out["conditions"][cond] = split_test(res["mimic"], goals, config.theta_min)

@@ -396,3 +396,39 @@ def test_sbc_through_infer_goal_200_replicates(tmp_path):
     for side in ("below", "above"):
         assert res["by_side"][side]["n"] > 0
         assert 0 <= res["by_side"][side]["coverage_90"] <= 1
+
+
+def test_table_records_the_shared_method(failed):
+    from goalbayes.symbols import DEFAULT
+
+    _, tab = failed  # FAST overrides only the number of candidates of DEFAULT
+    assert tab.info["method"] == DEFAULT.replace(num_actions=3).to_dict()
+    assert tab.info["num_trials"] == 3 and tab.info["embedding_lags"] == DEFAULT.embedding_lags
+
+
+def test_table_takes_a_method_config_and_overrides():
+    from goalbayes.models.goal_table import resolve_method
+    from goalbayes.symbols import DEFAULT
+
+    # seed 3 demonstration (25 s); a 2-goal grid, 2 candidates of 15 s: about 1 s
+    demo = _demo(0.0, duration=25.0)
+    method = DEFAULT.replace(n_neighbors=5, max_components=3, num_actions=2)
+    tab = build_likelihood_table(
+        demo, axes={"G": [0.0, 0.6]}, method=method, duration=15.0, transient=5.0, seed=1
+    )
+    assert tab.info["method"] == method.to_dict() and tab.info["num_trials"] == 2
+    assert tab.observation_counts.shape[-1] <= 3
+    assert resolve_method(method, num_actions=4, n_neighbors=None).num_actions == 4
+    assert resolve_method(None) is DEFAULT
+    with pytest.raises(ValueError, match="method must be a MethodConfig"):
+        resolve_method({"n_neighbors": 5})
+    with pytest.raises(ValueError, match="n_neighbors must be"):
+        resolve_method(method, n_neighbors=0)
+
+
+def test_smoothing_sides_from_a_bool_array():
+    # a per-goal side array pools exactly as the barrier it encodes (seeded counts)
+    counts = np.random.default_rng(0).random((10, 3, 3))
+    by_barrier = smooth_over_goals(counts, GOALS, np.asarray(TM), 0.2)
+    by_side = smooth_over_goals(counts, GOALS, None, 0.2, side=GOALS < TM)
+    np.testing.assert_allclose(by_side, by_barrier, rtol=0, atol=0)

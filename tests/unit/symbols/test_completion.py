@@ -9,15 +9,17 @@ import pytest
 
 from goalbayes.symbols.completion import (
     CompletionConfig,
+    CompletionStudyConfig,
     candidate_cells,
     candidate_seed,
     completion_cells,
+    completion_study,
     counts_cell,
     demo_likelihood,
     shared_counts_cell,
     split_test,
 )
-from goalbayes.workflow import Timer
+from goalbayes.workflow import ConfigError, RunDir, Timer
 
 SMALL = CompletionConfig(seed=3).smoke().replace(duration=8.0, transient=2.0, goal_step=0.45)
 
@@ -61,3 +63,65 @@ def test_split_test_by_hand():
     assert rec["best_goal"] == 0.0
     one_side = split_test(values, goals, 0.0)
     assert one_side["t"] is None and not one_side["correct_sign"]
+
+
+# ---------------------------------------------------------------- body invariance
+TINY = CompletionStudyConfig(
+    **{f.name: getattr(SMALL, f.name) for f in dataclasses.fields(CompletionConfig)},
+    body_invariance="none",
+).replace(conditions=("same", "length2"), max_components=2)
+
+
+@pytest.fixture(scope="module")
+def studies(tmp_path_factory):
+    root = tmp_path_factory.mktemp("studies")
+    return {
+        mode: completion_study(TINY.replace(body_invariance=mode), RunDir(root / mode), Timer())
+        for mode in ("none", "different")
+    }
+
+
+def test_body_invariance_none_is_todays_study(studies, tmp_path):
+    plain = CompletionConfig(**{f.name: getattr(TINY, f.name) for f in dataclasses.fields(SMALL)})
+    base = completion_study(plain, RunDir(tmp_path), Timer())
+    for cond in TINY.conditions:
+        np.testing.assert_array_equal(studies["none"]["mimic"][cond], base["mimic"][cond])
+    assert studies["none"]["invariance"] == {"same": None, "length2": None}
+
+
+def test_body_invariance_different_keeps_the_same_body(studies):
+    none, diff = studies["none"], studies["different"]
+    np.testing.assert_array_equal(diff["mimic"]["same"], none["mimic"]["same"])
+    assert diff["invariance"]["same"] is None and diff["likelihoods"]["same"] is diff["likelihood"]
+    plan = diff["invariance"]["length2"]
+    assert plan["measures"] == ["alphabet", "noise", "time"]
+    assert plan["sample_step"] == pytest.approx(TINY.dt * 2**0.5)
+    assert plan["num_samples"] == TINY.demo_actions().num_steps
+    assert plan["body"]["noise_std"] == plan["noise_factor"] > 1.0
+    pooled = diff["likelihoods"]["length2"]
+    assert pooled.info["alphabet"] == "pooled"
+    assert pooled.info["candidate_rows"] == pooled.info["demonstration_rows"]
+    assert diff["mimic"]["length2"].shape == (len(TINY.goals), TINY.num_actions)
+    assert not np.array_equal(diff["mimic"]["length2"], none["mimic"]["length2"])
+
+
+def test_body_invariance_settings_are_checked():
+    default = CompletionStudyConfig()  # issue 14's decision: the measures for other bodies
+    assert default.body_invariance == "different"
+    assert default.invariance_measures_of("same") == frozenset()
+    assert default.invariance_measures_of("length2") == {"alphabet", "noise", "time"}
+    assert TINY.invariance_measures_of("mass4") == frozenset()
+    some = TINY.replace(body_invariance="different", invariance_measures=("noise",))
+    assert some.invariance_measures_of("mass4") == {"noise"}
+    assert some.invariance_measures_of("same") == frozenset()
+    assert TINY.replace(body_invariance="all").invariance_measures_of("same") == {
+        "alphabet",
+        "noise",
+        "time",
+    }
+    with pytest.raises(ConfigError, match="body_invariance"):
+        TINY.replace(body_invariance="yes")
+    with pytest.raises(ConfigError, match="invariance_measures"):
+        TINY.replace(invariance_measures=("colour",))
+    with pytest.raises(ConfigError, match="invariance_measures"):
+        TINY.replace(invariance_measures=())

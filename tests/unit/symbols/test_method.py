@@ -11,13 +11,29 @@ import pytest
 
 from goalbayes.sim import EnergyController, Pendulum, simulate
 from goalbayes.symbols import DEFAULT, TASK_SETTINGS, DoFLikelihood, MethodConfig
+from goalbayes.symbols.method import EXCEPTIONS
 
 
 def test_default_and_task_settings():
-    assert (DEFAULT.embedding_lags, DEFAULT.n_neighbors, DEFAULT.n_components) == (5, 10, "aic")
+    # The shared configuration is the completion setting (held out: seeds 10000-10019).
+    assert (DEFAULT.embedding_lags, DEFAULT.n_neighbors, DEFAULT.n_components) == (5, 20, "aic")
+    assert (DEFAULT.max_components, DEFAULT.num_actions, DEFAULT.theiler) == (8, 20, 0)
     assert DEFAULT.autocorrelation_time is None and DEFAULT.pseudocount == 0.5
+    assert DEFAULT.scale == "rms" and DEFAULT == TASK_SETTINGS["completion"]
     got = {k: (v.n_neighbors, v.embedding_lags) for k, v in TASK_SETTINGS.items()}
     assert got == {"recognition": (3, 20), "completion": (20, 5), "inference": (10, 5)}
+
+
+def test_exceptions_name_their_differences_and_reasons():
+    assert EXCEPTIONS["recognition"].differences() == {
+        "embedding_lags": (5, 20),
+        "n_neighbors": (20, 3),
+    }
+    assert EXCEPTIONS["sbc_goal"].differences() == {"num_actions": (20, 6)}
+    from goalbayes.recognition_study import METHOD  # the record is what recognition runs
+
+    assert EXCEPTIONS["recognition"].method == METHOD
+    assert all(len(e.reason) > 40 and e.differences() for e in EXCEPTIONS.values())
 
 
 def test_frozen_round_trip_and_replace():

@@ -96,6 +96,36 @@ def test_execute_writes_config_manifest_summary(tmp_path):
     assert cfg["experiment"] == "toy" and cfg["n"] == 4 and cfg["seed"] == 9
     man = json.loads((run / "manifest.json").read_text())
     assert man["seed"] == 9 and man["wall_time_s"] >= 0 and man["versions"]["torch"]
+    assert "method" not in man  # the toy config declares no method()
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodCfg(Cfg):
+    k: int = 7
+
+    def method(self):
+        from goalbayes.symbols import DEFAULT
+
+        return DEFAULT.replace(n_neighbors=self.k)
+
+
+@dataclasses.dataclass(frozen=True)
+class DictMethodCfg(Cfg):
+    def method(self):  # a study's own settings dict is not a MethodConfig: not recorded
+        return {"lags": 20}
+
+
+def test_manifest_records_the_method_configuration(tmp_path):
+    from goalbayes.symbols import DEFAULT, MethodConfig
+    from goalbayes.workflow.rundir import method_record
+
+    run, _ = execute("toy", lambda cfg, run: {}, MethodCfg(k=7), tmp_path / "run")
+    man = json.loads((run / "manifest.json").read_text())
+    assert man["method"] == DEFAULT.replace(n_neighbors=7).to_dict()
+    assert MethodConfig.from_dict(man["method"]).n_neighbors == 7
+    assert method_record(DictMethodCfg()) is None and method_record(Cfg()) is None
+    run, _ = execute("toy", lambda cfg, run: {}, DictMethodCfg(), tmp_path / "other")
+    assert "method" not in json.loads((run / "manifest.json").read_text())
 
 
 def test_unwritable_run_directory(tmp_path):
