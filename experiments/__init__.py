@@ -2,8 +2,9 @@
 
 Each module defines ``NAME``, ``DESCRIPTION``, a frozen ``Config`` (a
 :class:`goalbayes.workflow.ExperimentConfig` with a ``smoke()`` variant) and
-``main(config, run) -> dict``; a paper figure (a name starting with ``fig``) also declares
-``PAPER`` (what the paper reports) and ``report_rows(summary)`` (its rows of
+``main(config, run) -> dict``; an experiment of :data:`REPRODUCE` (every paper figure, a
+name starting with ``fig``, and the others listed there) also declares ``PAPER`` (what the
+paper, or the issue that asked for it, reports) and ``report_rows(summary)`` (its rows of
 ``report.md``, see :mod:`goalbayes.workflow.report`). Run one with ``goalbayes run NAME`` or
 ``python -m goalbayes.experiments.NAME``. Every module must be listed here: a test runs
 each listed experiment in smoke mode and fails on a module that is not listed.
@@ -43,11 +44,15 @@ EXPERIMENTS: dict[str, str] = {
 }
 
 
-#: What ``goalbayes reproduce`` runs and report.md shows: every paper figure, then the
-#: comparison of the goal models (each of these declares ``PAPER`` and ``report_rows``).
+#: What ``goalbayes reproduce`` runs and report.md shows: every paper figure, the
+#: comparison of the goal models, then the second body (issue 17: the two-link arm's
+#: Simulations I and II, reproduce-sized by default). Each declares ``PAPER`` and
+#: ``report_rows``.
 REPRODUCE: tuple[str, ...] = (
     *sorted(name for name in EXPERIMENTS if name.startswith("fig")),
     "model_comparison",
+    "arm_recognition",
+    "arm_completion",
 )
 
 

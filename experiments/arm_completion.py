@@ -3,30 +3,36 @@
 For each demonstration seed, the goal-failed demonstrator (target ``goal_failed`` beyond
 the wall) and the goal-achieved one (target at the wall) each perform one action of
 ``duration`` s (first ``transient`` s dropped). The observer fits the DoF-dynamics
-likelihood (:class:`goalbayes.symbols.likelihood.DoFLikelihood`: delay embedding with
-``lags`` lags, Weibull-gamma mixture with AIC, symbols, transitions) on the action's
-observed positions (hand and elbow, :meth:`goalbayes.sim.arm.ArmTrajectory.positions`, or
-the hand only with ``observe = "hand"``), and scores the imitator's mental simulations of
+likelihood (:class:`goalbayes.symbols.likelihood.DoFLikelihood` with the method settings
+:meth:`Config.method`: delay embedding, Weibull-gamma mixture with AIC, symbols, transitions)
+on the action's observed positions (hand and elbow, :meth:`goalbayes.sim.TwoLinkArm.positions`,
+or the hand only with ``observe = "hand"``), and scores the imitator's mental simulations of
 every goal of the grid (``num_actions`` actions per goal, common random numbers, one
 candidate seed shared by all demonstrations):
 
 * mimic direction (the paper's eq. 4.4): the mean normalised log-likelihood of each goal's
   actions; the sign of (mean over infeasible goals, beyond the wall) - (mean over feasible
   goals) and Welch's t-test between the two sets of actions;
-* model direction (docs/science.md §4.3): each complete reach of the demonstration is one
-  observation scored under each goal's pooled Markov chain, tempered by ``1 / L`` (``L`` the
-  mean symbol run length, as the pendulum's goal model), a uniform prior over the grid, and
-  the posterior ``P(goal beyond the wall | demo)``.
+* the goal posterior, ``infer_goal(demo, body=arm)`` (:func:`goalbayes.models.goal.infer_goal`:
+  the DoF goal model of any body, its table from :mod:`goalbayes.models.body_table`): each
+  complete reach cycle one observation of the shared-chain Dirichlet-multinomial model (no
+  tempering), a uniform prior over the grid, and ``post.prob_infeasible()`` =
+  ``P(goal beyond the wall | demo)``; the pass rates of the issue's targets with 90 %
+  Clopper-Pearson intervals.
 
 The IRL comparison (docs/science.md §5, Fig. 13), on the first ``irl_demos`` seeds: MaxEnt
-IRL (:func:`goalbayes.irl.maxent_irl`) fits one reward per hand-position tile of a gridworld
-model of the hand (:func:`hand_gridworld`: moves to neighbouring tiles, blocked at the wall)
-so that its visitation matches the demonstration's (paths of ``irl_horizon`` samples); the
-summary says where the reward is highest, overall and among the tiles of the reach's end
-(``x >=`` the grid's first goal), and its value at the goal-failed target beyond the wall.
+IRL (:func:`goalbayes.irl.maxent_irl`) fits one reward per tile of a tile model of the hand
+(:mod:`goalbayes.irl.arm_mdp`, ``irl_model``: by default ``reach_x``, 1-cm tiles of the
+reach coordinate, moves blocked at the wall) so that its visitation matches the
+demonstration's (paths of ``irl_horizon`` samples); the summary says where the reward is
+highest, whether that is the wall's tile, and the largest reward at the wall and on the home
+side (notes/irl_report.md: the wall in the observer's model explains the time spent
+against it, so the highest reward is at the home turn; ``irl_beyond > 0``, free space past
+the wall in the model, is the control that moves it to the wall).
 
 Seeds: demonstration seed ``s`` simulates trial 0 (goal-failed) and trial 1 (goal-achieved)
-of seed ``s``; the candidates use ``candidate_seed``. Reported runs use seeds 10000 and up.
+of seed ``s``; the candidates use ``candidate_seed``. Reported runs use seeds 10000 and up
+(the 20-seed validation: 11000-11019, notes/arm_report.md).
 """
 
 from __future__ import annotations
@@ -37,13 +43,15 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
+import torch
 from scipy import stats
 
-from goalbayes.irl import TabularMDP, maxent_irl
+from goalbayes.irl import maxent_irl
+from goalbayes.irl.arm_mdp import HAND_MODELS, HandTiles, hand_mdp, hand_states
+from goalbayes.models.goal import infer_goal
 from goalbayes.sim.arm import ReachController, TwoLinkArm, simulate_arm
 from goalbayes.symbols.likelihood import DoFLikelihood, Movements
-from goalbayes.symbols.transitions import transition_counts
+from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow import (
     ArmDemonstrationConfig,
     ConfigError,
@@ -56,6 +64,14 @@ from goalbayes.workflow import (
 NAME = "arm_completion"
 DESCRIPTION = "Arm Simulation II: DoF-dynamics likelihood and P(goal beyond the wall)"
 DEMONSTRATORS = ("goal_failed", "goal_achieved")
+#: What issue 17 predicts (there is no arm in the paper).
+PAPER = (
+    "no arm in the paper; issue 17 predicts P(goal beyond the wall) >= 0.95 for >= 90 % of "
+    "goal-failed and <= 0.2 for >= 90 % of goal-achieved demonstrations, and the IRL reward "
+    "highest at the wall"
+)
+#: The issue's targets: (demonstrator, P(beyond the wall) passes).
+TARGETS = {"goal_failed": (">=", 0.95), "goal_achieved": ("<=", 0.2)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,32 +79,46 @@ class Config(ArmDemonstrationConfig):
     """Arm completion settings (the demonstrations: :class:`ArmDemonstrationConfig`; the
     demonstration seeds are ``seed, seed + 1, ...``, 10000 and above for reported runs).
 
+    The method settings default to the shared :data:`goalbayes.symbols.DEFAULT` (5 lags,
+    K 20, AIC up to 8 components, pseudocount 0.5, 20 actions per goal); on demonstration
+    seeds 1000-1009 they met both targets as well as the earlier arm settings (K 10, AIC
+    up to 6, 8 actions), notes/arm_report.md.
+
     Attributes:
         num_demos: Demonstration seeds, each giving one goal-failed and one goal-achieved
-            demonstration.
+            demonstration (1 keeps `goalbayes reproduce` short; the 20-seed validation
+            sets 20).
         goals: The goal grid ``(start, stop, num)`` (m); it must straddle the wall.
         num_actions: Candidate actions per goal (common random numbers).
         candidate_seed: Seed of the candidate actions, shared by all demonstrations.
         lags: Delay-embedding lags of the likelihood.
         n_neighbors: K of the K-NN distances.
         max_components: Largest mixture size tried by AIC.
+        goal_bandwidth: Kernel sd (m) pooling candidate counts over neighbouring goals on
+            the same side of the wall (0: each goal its own candidates).
         observe: The observed coordinates: hand_elbow (4) or hand (2).
         irl_demos: Demonstration seeds (the first ones) also given to MaxEnt IRL (0: none).
-        irl_tile: Side (m) of the square hand-position tiles of the IRL gridworld.
-        irl_horizon: States per MaxEnt path (samples of the demonstration, dt apart).
+        irl_model: The IRL observer's tile model of the hand: reach_x, hand_xy or reach_xv.
+        irl_tile: Side (m) of the IRL tiles.
+        irl_beyond: Tile columns of free space past the wall in the IRL model (0: the
+            model ends at the wall; > 0 is the control without the wall).
+        irl_horizon: Samples per MaxEnt path (reach_xv: every 4th sample is a state).
         irl_l2: Gaussian-prior precision of the IRL reward.
     """
 
-    num_demos: int = 3
+    num_demos: int = 1  # reproduce-sized; the validation runs 20 (notes/arm_report.md)
     goals: tuple[float, float, int] = (0.30, 0.52, 12)
-    num_actions: int = 8
+    num_actions: int = DEFAULT.num_actions
     candidate_seed: int = 777
-    lags: int = 5
-    n_neighbors: int = 10
-    max_components: int = 6
+    lags: int = DEFAULT.embedding_lags
+    n_neighbors: int = DEFAULT.n_neighbors
+    max_components: int = DEFAULT.max_components
+    goal_bandwidth: float = 0.0
     observe: str = "hand_elbow"
     irl_demos: int = 1
+    irl_model: str = "reach_x"
     irl_tile: float = 0.01
+    irl_beyond: int = 0
     irl_horizon: int = 200
     irl_l2: float = 1e-4
 
@@ -99,10 +129,16 @@ class Config(ArmDemonstrationConfig):
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.observe not in ("hand_elbow", "hand"):
             raise ConfigError(f"observe must be 'hand_elbow' or 'hand', got {self.observe!r}")
+        if self.goal_bandwidth < 0:
+            raise ConfigError(f"goal_bandwidth must be >= 0, got {self.goal_bandwidth}")
         if self.irl_demos < 0 or self.irl_demos > self.num_demos:
             raise ConfigError(f"irl_demos must be in [0, num_demos], got {self.irl_demos}")
-        if not (0 < self.irl_tile <= 0.05 and self.irl_horizon >= 2 and self.irl_l2 >= 0):
-            raise ConfigError("irl_tile must be in (0, 0.05], irl_horizon >= 2, irl_l2 >= 0")
+        if not (0 < self.irl_tile <= 0.05 and self.irl_horizon >= 8 and self.irl_l2 >= 0):
+            raise ConfigError("irl_tile must be in (0, 0.05], irl_horizon >= 8, irl_l2 >= 0")
+        if self.irl_model not in HAND_MODELS or self.irl_beyond < 0:
+            raise ConfigError(
+                f"irl_model must be one of {', '.join(HAND_MODELS)} and irl_beyond >= 0"
+            )
         start, stop, num = self.goals
         if not (0 < start < self.wall_x < stop and num >= 3):
             raise ConfigError(f"goals must straddle the wall with >= 3 points, got {self.goals}")
@@ -119,6 +155,15 @@ class Config(ArmDemonstrationConfig):
             irl_horizon=50,
         )
 
+    def method(self) -> MethodConfig:
+        """The DoF method settings of the run (recorded in the summary)."""
+        return DEFAULT.replace(
+            embedding_lags=self.lags,
+            n_neighbors=self.n_neighbors,
+            max_components=self.max_components,
+            num_actions=self.num_actions,
+        )
+
     def arm(self) -> TwoLinkArm:
         return TwoLinkArm(wall_x=self.wall_x, noise_std=self.noise_std, goal_grid=self.goals)
 
@@ -132,37 +177,29 @@ def movements(traj: Any, observe: str) -> Movements:
     return Movements(tuple(np.ascontiguousarray(s) for s in flat), traj.batch_shape)
 
 
-def reach_observations(likelihood: DoFLikelihood, demo: Any) -> np.ndarray:
-    """``(n_reaches, M, M)`` transition counts of each complete reach cycle of the demo."""
-    symbols = likelihood.demo_symbols[0]
-    t = demo.time.numpy()[: len(symbols)] + float(demo.offset[0])
-    cycle = np.floor(t / demo.controller.period)
-    edges = np.flatnonzero(np.diff(cycle)) + 1
-    segments = [s for s in np.split(symbols, edges)[1:-1] if len(s) >= 2]
-    if len(segments) < 2:
-        raise ValueError(f"the demonstration has {len(segments)} complete reach(es); need 2")
-    return np.stack([transition_counts(s, likelihood.n_symbols) for s in segments])
+def score_demo(config: Config, arm: TwoLinkArm, demo: Any, candidates: Any) -> dict[str, Any]:
+    """Both directions of the likelihood of one demonstration over the goal grid.
 
-
-def score_demo(config: Config, demo: Any, candidates: Any, goals: np.ndarray) -> dict[str, Any]:
-    """Both directions of the likelihood of one demonstration over the goal grid."""
-    lik = DoFLikelihood.fit(
-        movements(demo, config.observe),
-        embedding_lags=config.lags,
-        n_neighbors=config.n_neighbors,
-        max_components=config.max_components,
-        random_state=0,
-    )
+    The mimic direction from the candidates' counts; the posterior from
+    ``infer_goal(demo, body=arm)`` on the same likelihood and counts.
+    """
+    method = config.method()
+    lik = DoFLikelihood.fit(movements(demo, config.observe), method=method, random_state=0)
     counts = lik.counts(movements(candidates, config.observe))  # (G, n, M, M)
     mimic = lik.mimic_from_counts(counts)  # (G, n)
-    obs = reach_observations(lik, demo)
-    model = lik.model_from_counts(counts, observation_counts=obs)  # (G, n_obs)
-    sym = np.concatenate(lik.demo_symbols)
-    tau = 1.0 / (len(sym) / max(int(np.count_nonzero(np.diff(sym))), 1))
-    log_post = tau * model.sum(-1)
-    post = np.exp(log_post - log_post.max())
-    post /= post.sum()
-    beyond = goals > config.wall_x
+    post = infer_goal(
+        demo,
+        body=arm,
+        likelihood=lik,
+        candidate_counts=counts,
+        method=method,
+        goal_bandwidth=config.goal_bandwidth,
+        duration=config.duration,
+        transient=config.transient,
+        seed=config.candidate_seed,
+    )
+    goals, probs = post.marginal()
+    beyond = np.asarray(arm.is_infeasible(torch.as_tensor(goals)))
     t_res = stats.ttest_ind(mimic[beyond].ravel(), mimic[~beyond].ravel(), equal_var=False)
     return {
         "n_symbols": int(lik.n_symbols),
@@ -171,77 +208,84 @@ def score_demo(config: Config, demo: Any, candidates: Any, goals: np.ndarray) ->
         "mimic_difference": float(mimic[beyond].mean() - mimic[~beyond].mean()),
         "t": float(t_res.statistic),
         "df": float(t_res.df),
-        "tempering": float(tau),
-        "n_reaches": int(obs.shape[0]),
-        "posterior": post.tolist(),
-        "prob_infeasible": float(post[beyond].sum()),
-        "map_goal": float(goals[int(np.argmax(post))]),
+        "n_reaches": int(post.log_lik.shape[-1]),
+        "implied_tempering": float(post.settings["implied_tempering"]),
+        "posterior": probs.tolist(),
+        "prob_infeasible": float(post.prob_infeasible()),
+        "map_goal": float(post.map()),
     }
 
 
-def hand_gridworld(config: Config, arm: TwoLinkArm) -> tuple[TabularMDP, np.ndarray]:
-    """The IRL observer's model of the hand: a gridworld of ``irl_tile`` squares.
-
-    Tiles cover ``x in [0, l1 + l2]`` and the reach height +- 0.25 m, centred so that the wall
-    runs through the middle of a column; that column and the ones before it are the
-    reachable tiles. Nine deterministic actions move the hand to a neighbouring tile (or
-    keep it); a move off the grid or beyond the wall keeps it where it is.
-
-    Returns:
-        The MDP (``S = nx * ny`` states, tile ``i * ny + j``) and the ``(S, 2)`` tile centres.
-    """
-    w = config.irl_tile
-    x0 = config.wall_x - (np.floor(config.wall_x / w) + 0.5) * w  # the wall mid-column
-    nx = int(np.ceil((arm.link1 + arm.link2 - x0) / w))
-    height = ReachController().height
-    y0, ny = height - 0.25, int(np.ceil(0.5 / w))
-    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-    ii, jj = ii.ravel(), jj.ravel()
-    centres = np.stack([x0 + (ii + 0.5) * w, y0 + (jj + 0.5) * w], axis=1)
-    rows, cols = [], []
-    for a, (di, dj) in enumerate((di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)):
-        ni, nj = ii + di, jj + dj
-        ok = (ni >= 0) & (ni < nx) & (nj >= 0) & (nj < ny)
-        ok &= x0 + (ni + 0.5) * w <= config.wall_x + 1e-12
-        rows.append(np.arange(ii.size) * 9 + a)
-        cols.append(np.where(ok, ni * ny + nj, ii * ny + jj))
-    rows, cols = np.concatenate(rows), np.concatenate(cols)
-    p = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(ii.size * 9, ii.size))
-    mdp = TabularMDP(p, 9, info={"x0": x0, "y0": y0, "nx": nx, "ny": ny, "tile": w})
-    return mdp, centres
+def pass_rate(values: Any, rule: tuple[str, float], confidence: float = 0.9) -> dict[str, Any]:
+    """How many values pass ``rule`` (``(">=" or "<=", threshold)``), with a Clopper-Pearson
+    interval of the pass rate."""
+    v = np.asarray(values, dtype=np.float64)
+    op, threshold = rule
+    k = int((v >= threshold).sum() if op == ">=" else (v <= threshold).sum())
+    n = int(v.size)
+    ci = stats.binomtest(k, n).proportion_ci(confidence, method="exact") if n else None
+    return {
+        "passed": k,
+        "n": n,
+        "rate": k / n if n else float("nan"),
+        "ci": [float(ci.low), float(ci.high)] if ci is not None else None,
+        "confidence": confidence,
+        "rule": f"P(beyond wall) {op} {threshold:g}",
+    }
 
 
-def irl_reward(config: Config, mdp: TabularMDP, centres: np.ndarray, demo: Any) -> dict:
-    """MaxEnt IRL on the demonstration's hand tiles; where the reward is highest."""
-    info = mdp.info
-    hand = demo.hand()[0].numpy()
-    i = np.clip(np.floor((hand[:, 0] - info["x0"]) / info["tile"]).astype(int), 0, info["nx"] - 1)
-    j = np.clip(np.floor((hand[:, 1] - info["y0"]) / info["tile"]).astype(int), 0, info["ny"] - 1)
-    states = i * info["ny"] + j
-    h = config.irl_horizon
+def hand_tiles(config: Config) -> HandTiles:
+    """The IRL observer's tile model of the hand (:mod:`goalbayes.irl.arm_mdp`)."""
+    return HandTiles(
+        config.irl_model,
+        wall_x=config.wall_x,
+        tile=config.irl_tile,
+        y_centre=ReachController().height,
+        beyond=config.irl_beyond,
+    )
+
+
+def irl_reward(config: Config, tiles: HandTiles, mdp: Any, demo: Any) -> dict[str, Any]:
+    """MaxEnt IRL on the demonstration's hand states; where the reward is highest."""
+    states = hand_states(tiles, demo.hand()[0].numpy())
+    h = config.irl_horizon // (tiles.every if tiles.model == "reach_xv" else 1)
     paths = states[: (len(states) // h) * h].reshape(-1, h)
     s = mdp.num_states
     visits = np.bincount(paths.ravel(), minlength=s) / paths.shape[0]
     starts = np.bincount(paths[:, 0], minlength=s) / paths.shape[0]
     res = maxent_irl(mdp, starts, visits, horizon=h, l2=config.irl_l2, max_iter=300)
-    reach_end = centres[:, 0] >= config.goals[0]
-    best, best_end = (
-        int(np.argmax(res.reward)),
-        int(np.argmax(np.where(reach_end, res.reward, -np.inf))),
-    )
-    goal_tile = int(
-        np.argmin(((centres - [config.goal_failed, ReachController().height]) ** 2).sum(1))
-    )
+    centres = tiles.centres()
+    xc = tiles.x_centres()
+    wall = np.isclose(centres[:, 0], xc[tiles.wall_column])
+    home = centres[:, 0] < 0.5 * (ReachController().home + config.wall_x)
+    best = int(np.argmax(res.reward))
     return {
-        "argmax_xy": centres[best].tolist(),
-        "argmax_reach_end_xy": centres[best_end].tolist(),
+        "model": tiles.model,
+        "argmax": centres[best].tolist(),
+        "argmax_at_wall": bool(wall[best]),
         "max_reward": float(res.reward[best]),
-        "max_reward_reach_end": float(res.reward[best_end]),
-        "reward_at_goal_failed_target": float(res.reward[goal_tile]),
+        "max_reward_wall": float(res.reward[wall].max()),
+        "max_reward_home_side": float(res.reward[home].max()),
+        "visits_wall": float(visits[wall].sum() / h),
         "converged": bool(res.converged),
         "paths": int(paths.shape[0]),
         "seconds": float(res.seconds),
     }
+
+
+def demonstrations(config: Config, arm: TwoLinkArm, seed: int) -> dict[str, Any]:
+    """Both demonstrations of seed ``seed`` (one batched call; trial 0 goal-failed, trial 1
+    goal-achieved): ``{demonstrator: one-trial ArmTrajectory}``."""
+    goals = torch.tensor([config.goal_failed, config.goal_achieved], dtype=torch.float64)
+    both = simulate_arm(
+        arm,
+        ReachController(goal=goals),
+        duration=config.duration,
+        num_trials=2,
+        seed=seed,
+        drop=config.transient,
+    )
+    return {who: both.trial(j, j) for j, who in enumerate(DEMONSTRATORS)}
 
 
 def main(config: Config, run: RunDir) -> dict:
@@ -258,26 +302,19 @@ def main(config: Config, run: RunDir) -> dict:
             seed=config.candidate_seed,
             drop=config.transient,
         )
-    targets = {"goal_failed": config.goal_failed, "goal_achieved": config.goal_achieved}
-    mdp, centres = hand_gridworld(config, arm)
+    tiles = hand_tiles(config)
+    mdp = hand_mdp(tiles) if config.irl_demos else None
     demos: dict[str, list[dict[str, Any]]] = {d: [] for d in DEMONSTRATORS}
     for k in range(config.num_demos):
         seed = config.seed + k
-        for j, who in enumerate(DEMONSTRATORS):
-            with timer("demonstration"):
-                demo = simulate_arm(
-                    arm,
-                    ReachController(goal=targets[who]),
-                    duration=config.duration,
-                    seed=seed,
-                    first_trial=j,
-                    drop=config.transient,
-                )
+        with timer("demonstration"):
+            pair = demonstrations(config, arm, seed)
+        for who in DEMONSTRATORS:
             with timer("likelihood"):
-                res = score_demo(config, demo, cand, goals.numpy())
+                res = score_demo(config, arm, pair[who], cand)
             if k < config.irl_demos:
                 with timer("irl"):
-                    res["irl"] = irl_reward(config, mdp, centres, demo)
+                    res["irl"] = irl_reward(config, tiles, mdp, pair[who])
             demos[who].append({"seed": seed, **res})
     rows = [
         (
@@ -286,24 +323,31 @@ def main(config: Config, run: RunDir) -> dict:
             f"{d['mimic_difference']:.4f}",
             f"{d['t']:.2f}",
             f"{d['prob_infeasible']:.3f}",
+            f"{d['map_goal']:.2f}",
         )
         for who in DEMONSTRATORS
         for d in demos[who]
     ]
     run.write_table(
-        "completion.csv", ("demonstrator", "seed", "mimic_diff", "t", "p_infeasible"), rows
+        "completion.csv",
+        ("demonstrator", "seed", "mimic_diff", "t", "p_infeasible", "map_goal"),
+        rows,
     )
     _plot_curves(config, goals.numpy(), demos, run)
-    pf = np.array([d["prob_infeasible"] for d in demos["goal_failed"]])
-    pa = np.array([d["prob_infeasible"] for d in demos["goal_achieved"]])
+    targets = {
+        who: pass_rate([d["prob_infeasible"] for d in demos[who]], TARGETS[who])
+        for who in DEMONSTRATORS
+    }
     return {
         "goals": goals.tolist(),
         "wall_x": config.wall_x,
         "demonstrations": demos,
-        "goal_failed_pass_rate": float((pf >= 0.95).mean()),
-        "goal_achieved_pass_rate": float((pa <= 0.2).mean()),
+        "targets": targets,
+        "goal_failed_pass_rate": targets["goal_failed"]["rate"],
+        "goal_achieved_pass_rate": targets["goal_achieved"]["rate"],
         "mimic_sign_goal_failed": [d["mimic_sign"] for d in demos["goal_failed"]],
         "mimic_sign_goal_achieved": [d["mimic_sign"] for d in demos["goal_achieved"]],
+        "method": config.method().to_dict(),
         "seeds": {
             "demonstrations": [config.seed + k for k in range(config.num_demos)],
             "candidates": config.candidate_seed,
@@ -345,21 +389,23 @@ def _plot_curves(
 
 def report_rows(summary: Mapping[str, Any]) -> list[report.Row]:
     """Pass rates of the P(goal beyond the wall) targets and where IRL puts its reward."""
+    rows = []
+    for who, rule in TARGETS.items():
+        rec = report.lookup(summary, "targets", who) or {}
+        ours = report.NA
+        if rec.get("n"):
+            lo, hi = rec["ci"]
+            ours = f"{rec['passed']}/{rec['n']} (90 % CI {100 * lo:.0f}-{100 * hi:.0f} %)"
+        label = who.replace("_", "-")
+        rows.append((f"arm: {label} P(beyond wall) {rule[0]} {rule[1]:g}", ">= 90 %", ours))
     irl = (report.lookup(summary, "demonstrations", "goal_failed") or [{}])[0].get("irl")
-    where = "" if not irl else "({:.2f}, {:.2f})".format(*irl["argmax_xy"])
-    return [
-        ("arm: goal-failed IRL reward argmax (x, y)", "at the wall (issue 17)", where),
-        (
-            "arm: goal-failed P(beyond wall) >= 0.95",
-            "",
-            report.fmt_num(summary.get("goal_failed_pass_rate")),
-        ),
-        (
-            "arm: goal-achieved P(beyond wall) <= 0.2",
-            "",
-            report.fmt_num(summary.get("goal_achieved_pass_rate")),
-        ),
-    ]
+    where = report.NA
+    if irl:
+        at = "at the wall" if irl["argmax_at_wall"] else "not at the wall"
+        where = f"x = {irl['argmax'][0]:.2f} m ({at}; {irl['model']} tiles)"
+    wall = report.fmt_num(summary.get("wall_x"))
+    rows.append(("arm: goal-failed IRL reward argmax", f"at the wall x = {wall} m", where))
+    return rows
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ from goalbayes.recognition import (
     summarize,
 )
 from goalbayes.sim.arm import ReachController, TwoLinkArm, simulate_arm
+from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow import (
     ArmDemonstrationConfig,
     ConfigError,
@@ -56,12 +57,24 @@ DESCRIPTION = "Arm Simulation I: recognising goal-failed vs goal-achieved reache
 CLASSES = ("goal_failed", "goal_achieved")
 APPARENT = ("hand_position", "hand_velocity", "joint_angles", "joint_velocity")
 FEATURES = (*APPARENT, "energy", "pointwise_dimension")
+#: What issue 17 predicts (there is no arm in the paper).
+PAPER = (
+    "no arm in the paper; issue 17 predicts that the pointwise dimension tells the two "
+    "demonstrators apart better than every apparent feature"
+)
 
 
 @dataclasses.dataclass(frozen=True)
 class Config(ArmDemonstrationConfig):
     """Arm recognition settings (the demonstrations: :class:`ArmDemonstrationConfig`; reported
     runs use seeds 10000 and above).
+
+    The pointwise dimension's settings are the shared :data:`goalbayes.symbols.DEFAULT`
+    (5 lags, K 20, AIC up to 8 components); on demonstration seed 1000 (3 replicates) they
+    scored as the earlier arm settings (10 lags, K 10, AIC up to 6): 96.5 vs 96.8 %, both
+    above every apparent feature in 3 of 3 replicates (notes/arm_report.md). The GMMs of the
+    other features try up to ``max_components`` components too. Two replicates keep
+    ``goalbayes reproduce`` short.
 
     Attributes:
         replicates: Train/test pairs of actions per demonstrator.
@@ -70,10 +83,10 @@ class Config(ArmDemonstrationConfig):
         max_components: Largest number of mixture components tried by AIC.
     """
 
-    replicates: int = 5
-    lags: int = 10
-    n_neighbors: int = 10
-    max_components: int = 6
+    replicates: int = 2  # reproduce-sized (notes/arm_report.md)
+    lags: int = DEFAULT.embedding_lags
+    n_neighbors: int = DEFAULT.n_neighbors
+    max_components: int = DEFAULT.max_components
 
     def validate(self) -> None:
         super().validate()
@@ -84,6 +97,15 @@ class Config(ArmDemonstrationConfig):
     def smoke(self) -> Config:
         return dataclasses.replace(
             self, duration=12.0, transient=2.0, replicates=1, lags=5, max_components=3
+        )
+
+    def method(self) -> MethodConfig:
+        """The pointwise dimension's method settings (recorded in the manifest); no
+        candidates are simulated, so ``num_actions`` is the shared value, unused."""
+        return DEFAULT.replace(
+            embedding_lags=self.lags,
+            n_neighbors=self.n_neighbors,
+            max_components=self.max_components,
         )
 
 
@@ -166,6 +188,7 @@ def main(config: Config, run: RunDir) -> dict:
         ),
         "contact_reach_fraction": {c: float(h.mean()) for c, h in hits.items()},
         "samples_per_action": int(trajs["goal_failed"].num_steps),
+        "method": config.method().to_dict(),
         "seeds": {"demonstrations": config.seed},
         "times_s": timer.rounded(),
         "figure": "arm_recognition.png",
@@ -203,13 +226,19 @@ def _plot_accuracy(config: Config, acc: Mapping[str, Mapping[str, float]], run: 
 
 
 def report_rows(summary: Mapping[str, Any]) -> list[report.Row]:
-    """Balanced accuracy of the pointwise dimension and of the best apparent feature."""
+    """Balanced accuracy of the pointwise dimension, the energy and the best apparent
+    feature, and the dimension's lead over the best apparent feature."""
     acc = summary.get("accuracy", {})
     best = summary.get("best_apparent", "")
     rows = []
     for f in ("pointwise_dimension", "energy", best):
         if f in acc:
             rows.append((f"arm: {f} balanced accuracy", "", f"{100 * acc[f]['mean']:.1f} %"))
+    if "pointwise_dimension" in acc and best in acc:
+        lead = 100 * (acc["pointwise_dimension"]["mean"] - acc[best]["mean"])
+        rows.append(
+            (f"arm: pointwise dimension minus {best}", "> 0 (issue 17)", f"{lead:+.1f} points")
+        )
     return rows
 
 

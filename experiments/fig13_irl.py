@@ -59,6 +59,14 @@ class Config(DemonstrationConfig):
     max_iter: int = 500
     seed: int = 10000  # held out (docs/seeds.md)
 
+    def method(self) -> None:
+        """No DoF-dynamics method runs in Fig. 13 (MaxEnt IRL only): nothing to record.
+
+        Declared so that every experiment config answers ``method()``;
+        :func:`goalbayes.workflow.rundir.method_record` records nothing for ``None``.
+        """
+        return None
+
     def validate(self) -> None:
         super().validate()
         if not math.isfinite(self.goal):

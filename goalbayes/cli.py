@@ -467,14 +467,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "reproduce",
-        help="every paper figure, then report.md",
-        description="Run every paper-figure experiment (names starting with 'fig') into "
-        "OUT/NAME, then write OUT/report.md: each of our numbers beside the paper's, with "
-        "the figures.",
+        help="every paper figure, the model comparison and the arm, then report.md",
+        description="Run every experiment of the reproduction (goalbayes.experiments."
+        "REPRODUCE: the paper figures, model_comparison and the arm's arm_recognition and "
+        "arm_completion) into OUT/NAME, then write OUT/report.md: each of our numbers beside "
+        "the paper's (or the prediction's), with the figures.",
     )
     run_options(p, config=False)
     executor_options(p)
-    p.add_argument("--only", metavar="NAMES", help="comma-separated subset of the figures")
+    p.add_argument("--only", metavar="NAMES", help="comma-separated subset of these experiments")
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser(

@@ -44,6 +44,7 @@ from goalbayes.inference import (
     importance_posterior,
     svi_posterior,
 )
+from goalbayes.models.body_table import build_body_table, one_movement
 from goalbayes.models.goal_table import (
     BODY_AXES,
     DEFAULT_GOAL_MAX,
@@ -63,7 +64,15 @@ from goalbayes.models.kinematic import (
     kinematic_model_grid,
 )
 from goalbayes.models.priors import ScaledBeta, check_prior, grid_prior_probs, support_bounds
-from goalbayes.sim import EnergyController, Pendulum, Trajectory, one_trial, simulate, wrap_angle
+from goalbayes.sim import (
+    Body,
+    EnergyController,
+    Pendulum,
+    Trajectory,
+    one_trial,
+    simulate,
+    wrap_angle,
+)
 from goalbayes.sim import energy as pendulum_energy
 
 __all__ = [
@@ -144,21 +153,10 @@ def observables(traj: Trajectory) -> dict[str, np.ndarray]:
 
 def _predictive_fn(demo: Trajectory, table: LikelihoodTable, body: Pendulum):
     """``(draws, seed) -> {name: (n, ...)}``: simulated observables at latent draws."""
-    axes = table.axes
 
     def predict(draws: Mapping[str, np.ndarray], seed: int) -> dict[str, np.ndarray]:
         n = len(next(iter(draws.values())))
-        idx = {
-            k: torch.as_tensor(_nearest(axes[k], np.asarray(draws[k])), dtype=torch.long)
-            for k in axes
-        }
-        probs = {k: torch.ones(len(g), dtype=DTYPE) / len(g) for k, g in axes.items()}
-        pyro.set_rng_seed(seed)
-        pred = Predictive(
-            goal_model_grid, posterior_samples=idx, return_sites=[OBSERVATION_SITE], parallel=True
-        )
-        m = table.observation_counts.shape[-1]
-        counts = pred(table, probs)[OBSERVATION_SITE].reshape(n, table.n_obs, m, m)
+        counts = _predicted_counts(table, draws, seed)
         params = {
             k: torch.as_tensor(np.asarray(draws[k]), dtype=DTYPE) for k in BODY_AXES if k in draws
         }
@@ -171,14 +169,36 @@ def _predictive_fn(demo: Trajectory, table: LikelihoodTable, body: Pendulum):
             seed=seed,
             backend="numba",
         )
-        counts = counts.numpy()
         return {
-            OBSERVATION_SITE: counts,
-            "changes": counts.sum((-1, -2)) - np.trace(counts, axis1=-2, axis2=-1),
+            **_count_variables(counts),
             **{k: v.reshape(n, 1) for k, v in observables(sims).items()},
         }
 
     return predict
+
+
+def _predicted_counts(table: LikelihoodTable, draws: Mapping[str, np.ndarray], seed: int):
+    """``(n, n_obs, M, M)`` transition counts drawn from the grid model at latent draws."""
+    axes = table.axes
+    n = len(next(iter(draws.values())))
+    idx = {
+        k: torch.as_tensor(_nearest(axes[k], np.asarray(draws[k])), dtype=torch.long) for k in axes
+    }
+    probs = {k: torch.ones(len(g), dtype=DTYPE) / len(g) for k, g in axes.items()}
+    pyro.set_rng_seed(seed)
+    pred = Predictive(
+        goal_model_grid, posterior_samples=idx, return_sites=[OBSERVATION_SITE], parallel=True
+    )
+    m = table.observation_counts.shape[-1]
+    return pred(table, probs)[OBSERVATION_SITE].reshape(n, table.n_obs, m, m).numpy()
+
+
+def _count_variables(counts: np.ndarray) -> dict[str, np.ndarray]:
+    """The transitions and their number of symbol changes (``(..., n_obs)``)."""
+    return {
+        OBSERVATION_SITE: counts,
+        "changes": counts.sum((-1, -2)) - np.trace(counts, axis1=-2, axis2=-1),
+    }
 
 
 def _nearest(grid: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -213,7 +233,12 @@ def infer_goal(
             see :mod:`goalbayes.sim.io` for a user's angle series). A trajectory with
             several trials is refused unless ``trial`` picks one.
         body: The imitator's pendulum; ``None``: the demonstration's own (same-pendulum
-            condition).
+            condition). Any other body of the :class:`goalbayes.sim.Body` protocol (e.g.
+            :class:`goalbayes.sim.TwoLinkArm`, :class:`goalbayes.sim.PendulumBody`) takes the
+            DoF model only: its table is
+            :func:`~goalbayes.models.body_table.build_body_table`'s (``table_kwargs`` go
+            there; ``grid`` is the goal grid, default :meth:`Body.default_goals`), and
+            ``prob_infeasible()`` is the mass of the goals :meth:`Body.is_infeasible` flags.
         model: ``"dof"`` (the DoF-dynamics goal model of this module, the default;
             ``"default"`` is accepted as its old name), ``"kinematic"`` (turning points of
             the swings) or ``"composite"`` (both observations of the same swings), see
@@ -266,6 +291,11 @@ def infer_goal(
         check_choice("model", model, MODELS, caller="infer_goal")
     num_samples = check_int("num_samples", num_samples, min=1, caller="infer_goal")
     svi_steps = check_int("svi_steps", svi_steps, min=1, caller="infer_goal")
+    if body is not None and not isinstance(body, Pendulum):
+        return _infer_body_goal(
+            demonstration, body, model, prior, engine, grid, num_samples, svi_steps, seed,
+            table, trial, refine, table_kwargs,
+        )  # fmt: skip
     demonstration = one_trial(demonstration, trial, what="demonstration")
     if callable(model) or model == "irl":
         name = "irl" if model == "irl" else getattr(model, "__name__", "user model")
@@ -357,6 +387,85 @@ def infer_goal(
     if model != "dof":
         post.observed |= {"apex": table.kinematic.apex, "hit": table.kinematic.hit.astype(np.int64)}
     post.predictive = _predictive_fn(demonstration, table, imitator)
+    return post
+
+
+def _infer_body_goal(
+    demonstration: Any,
+    body: Body,
+    model: str | Callable[..., Any],
+    prior: Any,
+    engine: str,
+    grid: Mapping[str, Sequence[float]] | Sequence[float] | None,
+    num_samples: int,
+    svi_steps: int,
+    seed: int,
+    table: LikelihoodTable | None,
+    trial: int | None,
+    refine: int | None,
+    table_kwargs: Mapping[str, Any],
+) -> GoalPosterior:
+    """The DoF goal model of any :class:`~goalbayes.sim.Body` (see :func:`infer_goal`).
+
+    The table is :func:`~goalbayes.models.body_table.build_body_table`'s (candidates from
+    the body's batched simulation over its goal grid); the programs are the pendulum's
+    (:func:`goal_model_grid`, :func:`goal_model`); ``prob_infeasible()`` is the posterior
+    mass of the goals :meth:`Body.is_infeasible` flags.
+    """
+    if not isinstance(body, Body):
+        raise ValueError(
+            f"body must be a Pendulum or follow goalbayes.sim.Body; got {type(body).__name__}"
+        )
+    name = model if isinstance(model, str) else getattr(model, "__name__", "user model")
+    if name != "dof":
+        raise ValueError(
+            f"model {name!r} is written for the pendulum; a {type(body).__name__} takes model='dof'"
+        )
+    if refine not in (None, 1):
+        raise ValueError("refine is for the pendulum's turning-point models; use refine=None")
+    if isinstance(grid, Mapping):
+        if set(grid) - {"G"}:
+            raise ValueError(f"a {type(body).__name__} has only the latent axis G")
+        grid = grid.get("G")
+    prior_g = prior.get("G") if isinstance(prior, Mapping) else prior
+    if isinstance(prior, Mapping) and set(prior) - {"G"}:
+        raise ValueError(f"a {type(body).__name__} has only the latent axis G")
+    demonstration = one_movement(demonstration, trial)
+    if table is None:
+        table = build_body_table(demonstration, body, goals=grid, seed=seed, **table_kwargs)
+    elif list(table.axes) != ["G"]:
+        raise ValueError("the table of a body must have the one axis G")
+    g = table.axes["G"]
+    p = check_prior(prior_g, "G", g)
+    if engine == "grid":
+        post = enumerate_posterior(
+            goal_model_grid, table, {"G": grid_prior_probs(p, "G", g)}, target="G"
+        )
+        post.site_log_lik = {OBSERVATION_SITE: table.tempered().reshape(-1, table.n_obs)}
+        post.log_lik = post.site_log_lik[OBSERVATION_SITE]
+    else:
+        if isinstance(p, torch.distributions.Categorical):
+            raise ValueError(f"engine {engine!r} needs a continuous prior of G")
+        run = svi_posterior if engine == "svi" else importance_posterior
+        extra = {"num_steps": svi_steps} if engine == "svi" else {}
+        post = run(
+            goal_model, table, {"G": p}, num_samples=num_samples, seed=seed, target="G", **extra
+        )
+    post.constant_data.update({"grid_G": g})
+    post.constant_data["variance_inflation"] = np.asarray(table.info["variance_inflation"])
+    post.settings.update(
+        {"engine": engine, "model": "dof", "tempering": table.tempering}
+        | {"observation_site": OBSERVATION_NAMES["dof"]}
+        | {k: v for k, v in table.info.items() if k != "variance_inflation"}
+    )
+
+    def infeasible(values: Mapping[str, np.ndarray]) -> np.ndarray:
+        goals = torch.as_tensor(np.asarray(values["G"], dtype=np.float64))
+        return np.asarray(body.is_infeasible(goals), dtype=bool)
+
+    post.infeasible = infeasible
+    post.observed = _count_variables(table.observation_counts)
+    post.predictive = lambda draws, s: _count_variables(_predicted_counts(table, draws, s))
     return post
 
 

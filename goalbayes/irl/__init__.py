@@ -1,4 +1,5 @@
-"""goalbayes.irl: the MaxEnt IRL baseline on the tile-coded pendulum (paper section 4.4).
+"""goalbayes.irl: the MaxEnt IRL baseline on the tile-coded pendulum (paper section 4.4),
+and the tile models of the reaching arm's hand (:mod:`~goalbayes.irl.arm_mdp`, issue 17).
 
 The pipeline, one module each: :mod:`~goalbayes.irl.tiles` (state discretisation),
 :mod:`~goalbayes.irl.mdp` (a tabular MDP), :mod:`~goalbayes.irl.pendulum_mdp` (the pendulum
@@ -7,6 +8,7 @@ as tile visits), :mod:`~goalbayes.irl.policy` (Boltzmann policies, soft backups)
 :mod:`~goalbayes.irl.maxent` (the MaxEnt fit). docs/science.md §5, Fig. 13.
 """
 
+from goalbayes.irl.arm_mdp import HAND_MODELS, HandTiles, hand_mdp, hand_states
 from goalbayes.irl.maxent import START_STATES, IRLResult, MaxEntResult, fit_maxent_irl, maxent_irl
 from goalbayes.irl.mdp import TabularMDP
 from goalbayes.irl.observations import (
@@ -25,7 +27,9 @@ from goalbayes.irl.tiles import TileCoding
 
 __all__ = [
     "BACKUPS",
+    "HAND_MODELS",
     "START_STATES",
+    "HandTiles",
     "IRLResult",
     "MaxEntResult",
     "TabularMDP",
@@ -38,6 +42,8 @@ __all__ = [
     "empirical_visitation",
     "fit_maxent_irl",
     "forward_visitation",
+    "hand_mdp",
+    "hand_states",
     "maxent_irl",
     "observed_state_actions",
     "soft_backward_pass",

@@ -51,6 +51,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
+import numpy as np
 import torch
 
 from goalbayes._validation import check_int, check_real
@@ -153,6 +154,22 @@ class TwoLinkArm:
     def positions(self, traj: ArmTrajectory) -> torch.Tensor:
         """``(*batch, T, 4)`` hand and elbow coordinates, see :meth:`ArmTrajectory.positions`."""
         return traj.positions()
+
+    def cycle_starts(self, traj: ArmTrajectory) -> np.ndarray:
+        """The samples of a one-trial run at which a new reach cycle begins.
+
+        Cycle ``k`` holds the samples whose reference time ``time + offset`` lies in
+        ``[k period, (k + 1) period)``: it starts at home, turns at the target in its middle
+        (the cycles of :attr:`ArmTrajectory.contact_reaches`).
+
+        Returns:
+            ``(n,)`` int64 sample indices (empty for the free arm).
+        """
+        if traj.controller is None:
+            return np.zeros(0, dtype=np.int64)
+        t = (traj.time + traj.offset.reshape(-1)[0]).numpy()
+        cycle = np.floor(t / traj.controller.period)
+        return (np.flatnonzero(np.diff(cycle)) + 1).astype(np.int64)
 
     # -- helpers ------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -18,6 +18,12 @@ inside a body. It asks a body for five things, written down here once:
    beyond its wall), so that a posterior can report ``P(goal infeasible)``;
 5. the sampling interval :attr:`Body.dt` of the simulated and observed series.
 
+One member is optional: ``cycle_starts(traj) -> (n,) int array``, the samples of a one-trial
+trajectory at which the body's periodic movement begins a new cycle (the arm's reach
+cycles). The goal models observe a demonstration cycle by cycle
+(:mod:`goalbayes.models.body_table`, which cuts the pendulum's trajectories at their bottom
+passages itself); another body without it is observed as one whole movement.
+
 The protocol is structural (:func:`typing.runtime_checkable`): any object with these
 members is a body; ``isinstance(obj, Body)`` checks that the members exist (not their
 signatures). :func:`check_body` also runs a tiny simulation and checks the shapes.

@@ -45,12 +45,19 @@ def test_completion_smoke_summary(smoke_run):
     assert demos["goal_failed"][0]["mimic_sign"] == 1.0
     assert demos["goal_achieved"][0]["mimic_sign"] == -1.0
     assert demos["goal_failed"][0]["prob_infeasible"] >= 0.95
-    # MaxEnt IRL on the hand tiles: the target beyond the wall is an unreachable tile, whose
-    # reward stays at the prior's 0; every reward maximum is on the reachable side.
+    # the pass counts and their 90 % Clopper-Pearson intervals (one seed: 1/1 is [0.05, 1])
+    rec = summary["targets"]["goal_failed"]
+    assert (rec["passed"], rec["n"]) == (1, 1) and rec["ci"][0] == pytest.approx(0.05)
+    assert summary["method"]["embedding_lags"] == arm_completion.Config().lags
+    # MaxEnt IRL on the reach coordinate's tiles (the model ends at the wall's column):
+    # it converges and its reward maximum is a tile of the model, never past the wall.
     for who in arm_completion.DEMONSTRATORS:
         irl = demos[who][0]["irl"]
-        assert irl["converged"] and irl["reward_at_goal_failed_target"] == 0.0
-        assert irl["argmax_reach_end_xy"][0] <= summary["wall_x"] + 0.0125 + 1e-9
+        assert irl["converged"] and irl["model"] == "reach_x"
+        assert irl["argmax"][0] <= summary["wall_x"] + 1e-9
+        assert irl["max_reward"] >= max(irl["max_reward_wall"], irl["max_reward_home_side"])
+    # the goal-failed hand spends a quarter of its time or more against the wall
+    assert demos["goal_failed"][0]["irl"]["visits_wall"] >= 0.25
     assert (run.path / "completion.csv").is_file()
     assert any(run.path.glob("arm_completion.*"))
 
@@ -64,3 +71,28 @@ def test_configs_reject_bad_values():
         arm_completion.Config(goals=(0.42, 0.5, 5))
     with pytest.raises(ConfigError, match="observe"):
         arm_completion.Config(observe="elbow")
+    with pytest.raises(ConfigError, match="irl_model"):
+        arm_completion.Config(irl_model="joint_space")
+
+
+def test_configs_declare_their_method():
+    from goalbayes.symbols.method import MethodConfig
+
+    for module in (arm_completion, arm_recognition):
+        method = module.Config().method()
+        assert isinstance(method, MethodConfig)
+        assert method.embedding_lags == module.Config().lags
+
+
+def test_arm_sections_of_the_report(smoke_run, smoke_root):
+    """report.md shows the issue's prediction beside the arm's numbers (smoke runs)."""
+    from goalbayes.workflow.report import build_report
+
+    for name in ("arm_recognition", "arm_completion"):
+        smoke_run(name)
+    text = build_report(smoke_root, [arm_recognition, arm_completion], smoke=True)
+    assert "issue 17 predicts" in text and "No results" not in text
+    # one smoke seed: the goal-failed pass count with its 90 % Clopper-Pearson interval
+    assert "| arm: goal-failed P(beyond wall) >= 0.95 | >= 90 % | 1/1 (90 % CI 5-100 %) |" in text
+    assert "arm: goal-failed IRL reward argmax" in text
+    assert "arm: pointwise_dimension balanced accuracy" in text
