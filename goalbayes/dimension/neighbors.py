@@ -4,8 +4,12 @@ The pointwise-dimension estimator (:mod:`goalbayes.dimension.mixture`) needs, fo
 ``x`` of a trajectory, the sorted distances ``r_1 <= ... <= r_K`` from ``x`` to its K nearest
 neighbours in a *reference set*: the trajectory itself (completion, paper 4.2) or a training
 trajectory (recognition, paper 3.2). This module computes them with scipy's
-:class:`~scipy.spatial.cKDTree` (about 8 ms for 10-NN on a 5000 x 40 delay embedding; the
-attractors are low-dimensional, so a KD-tree beats brute force and scikit-learn here).
+:class:`~scipy.spatial.cKDTree` in its default layout (about 8 ms for 10-NN on a 5000 x 40
+delay embedding; the attractors are low-dimensional, so a KD-tree beats brute force and
+scikit-learn here, and no other leaf size or split rule was faster: notes/runs_report.md,
+"Fig. 10 in under 30 s"). The layout is part of the result: another tree gives the same
+distances bit for bit but may order neighbours at exactly tied distances differently, and
+the tests pin the indices, ties included, to those of this tree.
 
 Conventions:
 
@@ -68,6 +72,35 @@ def as_points(x: Any, name: str = "points", *, min_ndim: int = 2) -> np.ndarray:
     return arr
 
 
+def _keep_first(
+    dist: np.ndarray,
+    idx: np.ndarray,
+    excluded: np.ndarray,
+    k: int,
+    out_d: np.ndarray,
+    out_i: np.ndarray,
+) -> None:
+    """Write the first ``k`` kept (not excluded) candidates of each row into the outputs.
+
+    ``dist``, ``idx`` and the mask ``excluded`` are ``(R, kq)``, every row keeping at least
+    ``k`` columns; ``out_d``, ``out_i`` are ``(R, k)``. Rows whose excluded columns are
+    exactly the leading ``kq - k`` (the query point itself first, the usual case) are a
+    slice; the others a stable sort of the mask, which puts the kept columns first, still
+    in ascending distance order. Both select the same columns.
+    """
+    lead = excluded.shape[1] - k
+    out_d[...] = dist[:, lead:]
+    out_i[...] = idx[:, lead:]
+    simple = ~excluded[:, lead:].any(axis=1)
+    if lead:
+        simple &= excluded[:, :lead].all(axis=1)
+    other = np.flatnonzero(~simple)
+    if other.size:
+        cols = np.argsort(excluded[other], axis=1, kind="stable")[:, :k]
+        out_d[other] = np.take_along_axis(dist[other], cols, axis=1)
+        out_i[other] = np.take_along_axis(idx[other], cols, axis=1)
+
+
 def _query_one(
     points: np.ndarray,
     tree: cKDTree | None,
@@ -80,7 +113,11 @@ def _query_one(
 
     Candidates inside the Theiler window (self-reference) and, with ``exclude_zero``, at
     distance exactly 0 are dropped; rows left with fewer than ``k`` candidates are asked
-    again with twice as many.
+    again with twice as many. The first query asks for every row (no copy of the points);
+    with nothing to exclude (an explicit reference without ``exclude_zero``) its ``k``
+    candidates are the answer, and when every row's only excluded candidate is its first
+    (the point itself, or nothing with an explicit reference; no window, no repeat) the
+    answer is a slice. Every path selects the candidates the stable sort of the mask would.
 
     Returns ``(N, k)`` distances and indices.
     """
@@ -88,32 +125,45 @@ def _query_one(
     if tree is None:
         tree = cKDTree(points)
     n, n_ref = points.shape[0], tree.n
+    kq = min(k + 2 * theiler + 1 if self_ref else k, n_ref)
+    dist, idx = tree.query(points, k=kq, workers=workers)
+    dist, idx = dist.reshape(n, kq), idx.reshape(n, kq)
+    if not (self_ref or exclude_zero):
+        return dist, idx
+    if theiler == 0 and kq == k + int(self_ref):
+        # The usual case, checked without a mask: every row's first candidate is the point
+        # itself (self-reference; indices are unique in a row, so it is nowhere else) and
+        # no kept candidate is at distance 0 (distances ascend: the first kept suffices).
+        first = int(self_ref)
+        if (not self_ref or bool((idx[:, 0] == np.arange(n)).all())) and (
+            not exclude_zero or bool((dist[:, first] > 0).all())
+        ):
+            return dist[:, first:], idx[:, first:]
     out_d = np.empty((n, k), dtype=np.float64)
     out_i = np.empty((n, k), dtype=np.int64)
     rows = np.arange(n)
-    kq = k + 2 * theiler + 1 if self_ref else k
-    while rows.size:
-        kq = min(kq, n_ref)
-        dist, idx = tree.query(points[rows], k=kq, workers=workers)
-        dist, idx = dist.reshape(rows.size, kq), idx.reshape(rows.size, kq)
-        excluded = np.zeros(dist.shape, dtype=bool)
+    while True:
+        excluded = dist == 0 if exclude_zero else np.zeros(dist.shape, dtype=bool)
         if self_ref:
             excluded |= np.abs(idx - rows[:, None]) <= theiler
-        if exclude_zero:
-            excluded |= dist == 0
-        done = (~excluded).sum(axis=1) >= k
-        # Stable sort puts the kept candidates first, still in ascending distance order.
-        order = np.argsort(excluded[done], axis=1, kind="stable")[:, :k]
-        out_d[rows[done]] = np.take_along_axis(dist[done], order, axis=1)
-        out_i[rows[done]] = np.take_along_axis(idx[done], order, axis=1)
+        done = kq - np.count_nonzero(excluded, axis=1) >= k
+        if rows.size == n and done.all():  # the usual case: every row on the first pass
+            _keep_first(dist, idx, excluded, k, out_d, out_i)
+            return out_d, out_i
+        part_d, part_i = np.empty((int(done.sum()), k)), np.empty((int(done.sum()), k), np.int64)
+        _keep_first(dist[done], idx[done], excluded[done], k, part_d, part_i)
+        out_d[rows[done]], out_i[rows[done]] = part_d, part_i
         rows = rows[~done]
-        if rows.size and kq >= n_ref:
+        if not rows.size:
+            return out_d, out_i
+        if kq >= n_ref:
             raise ValueError(
                 f"{rows.size} point(s) have fewer than k={k} neighbours at a positive "
                 "distance (too many exact duplicates)"
             )
-        kq *= 2
-    return out_d, out_i
+        kq = min(2 * kq, n_ref)
+        dist, idx = tree.query(points[rows], k=kq, workers=workers)
+        dist, idx = dist.reshape(rows.size, kq), idx.reshape(rows.size, kq)
 
 
 def default_workers() -> int:

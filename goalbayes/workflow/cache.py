@@ -30,7 +30,6 @@ from goalbayes.workflow.codec import CodecError, decode, encode
 from goalbayes.workflow.config import config_hash
 from goalbayes.workflow.files import (
     atomic_write_bytes,
-    atomic_write_json,
     npz_bytes,
     read_npz,
     to_jsonable,
@@ -142,6 +141,11 @@ class Cache:
     def put(self, namespace: str, fields: Mapping[str, Any], value: Any) -> Path:
         """Store ``value`` (and, beside it, the fields as JSON for humans).
 
+        Entries are written atomically but not flushed to disk (``fsync=False``): they can
+        be recomputed, a reader sees a whole file or none, and the one thing a power loss
+        can leave, a truncated entry, does not parse and is a miss. The flushes were a
+        second of a cold Fig. 10 here (two per entry, 57 entries; notes/runs_report.md).
+
         Raises:
             CodecError: ``value`` holds something that cannot be stored without pickle.
             OSError: The cache cannot be written.
@@ -152,8 +156,9 @@ class Cache:
         meta = {"format": FORMAT, "fields": to_jsonable(dict(fields)), "value": tree}
         p = self.path(namespace, fields)
         payload = {**arrays, _META: np.array(json.dumps(meta, sort_keys=True))}
-        atomic_write_bytes(p, npz_bytes(payload))
-        atomic_write_json(p.with_suffix(".json"), dict(fields))
+        atomic_write_bytes(p, npz_bytes(payload), fsync=False)
+        sidecar = json.dumps(to_jsonable(dict(fields)), indent=2, sort_keys=True) + "\n"
+        atomic_write_bytes(p.with_suffix(".json"), sidecar.encode("utf-8"), fsync=False)
         return p
 
     def lookup(
