@@ -36,11 +36,12 @@ from goalbayes.features import bottom_passages
 from goalbayes.models.goal_table import (
     LikelihoodTable,
     dm_log_lik,
+    effective_counts,
+    implied_tempering,
+    mean_run_length,
     resolve_method,
     smooth_over_goals,
 )
-from goalbayes.models.goal_table import effective_counts as _concentration
-from goalbayes.models.goal_table import mean_run_length as _mean_run_length
 from goalbayes.sim import Body, Trajectory, one_trial
 from goalbayes.symbols.likelihood import DoFLikelihood
 from goalbayes.symbols.method import MethodConfig
@@ -227,15 +228,12 @@ def build_body_table(
         counts = _candidate_counts(
             body, likelihood, goal_t, candidates, method, seed, duration, transient
         )  # (G, trials, M, M)
-    eff, inflation = _concentration(counts, likelihood.pseudocount)
+    eff, inflation = effective_counts(counts, likelihood.pseudocount)
     infeasible = np.asarray(body.is_infeasible(goal_t), dtype=bool)
     if goal_bandwidth > 0:
         boundary = feasibility_boundary(g, infeasible)
         eff = smooth_over_goals(eff, g, np.asarray(boundary), float(goal_bandwidth))
     conc = likelihood.pseudocount + eff
-    n_row = obs.sum((0, -1)).astype(np.float64)  # (M,) transitions out of each symbol
-    a_row = conc.sum(-1)  # (G, M)
-    frac = ((a_row + 1) / (n_row + a_row) * n_row).sum(-1) / max(n_row.sum(), 1.0)
     describe = getattr(body, "to_dict", None)
     info = {
         "body": describe() if callable(describe) else {"type": type(body).__name__},
@@ -251,8 +249,8 @@ def build_body_table(
         "goal_bandwidth": float(goal_bandwidth),
         "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over cycles)",
         "variance_inflation": inflation,
-        "implied_tempering": float(np.minimum(frac, 1.0).mean()),
-        "mean_run_length": _mean_run_length(likelihood),
+        "implied_tempering": implied_tempering(conc, obs),
+        "mean_run_length": mean_run_length(likelihood),
     }
     return LikelihoodTable({"G": g}, conc, dm_log_lik(conc, obs), obs, float(tempering), info, None)
 

@@ -4,15 +4,15 @@ The IRL observer of the arm (experiments/arm_completion.py) sees the hand and mo
 deterministic tile MDP in which the wall blocks every move beyond it. Three state spaces:
 
 * ``"hand_xy"``: square tiles of the hand position ``(x, y)``; nine actions move to a
-  neighbouring tile or stay (:func:`hand_xy_mdp`);
+  neighbouring tile or stay;
 * ``"reach_x"``: tiles of the reach coordinate ``x`` alone; three actions, back, stay,
-  forward (:func:`reach_x_mdp`);
+  forward;
 * ``"reach_xv"``: the reach coordinate and its velocity, like the pendulum's
   ``(angle, velocity)`` tiles (Fig. 13): state ``(i, k)`` is column ``i`` reached by a
   displacement of ``k`` columns in the last step of ``every`` samples; an action changes
   ``k`` by -1, 0 or +1, then ``i <- i + k``; a step that would cross the wall (or the
   grid's start) ends on the last (first) column with ``k = 0``, the inelastic contact
-  (:func:`reach_xv_mdp`).
+  (all three built by :func:`hand_mdp`).
 
 Every model puts the wall through the middle of its last column (the reachable side ends
 there), and a blocked move keeps the hand where it is: for the MaxEnt model of the
@@ -171,7 +171,7 @@ def hand_states(tiles: HandTiles, hand: Any) -> np.ndarray:
         hand: ``(T, 2)`` hand positions (m), ``dt`` apart.
 
     Returns:
-        ``(T,)`` state indices (``hand_xy``, ``reach_x``) or ``(T // every,)`` for
+        ``(T,)`` state indices (``hand_xy``, ``reach_x``) or ``(ceil(T / every),)`` for
         ``reach_xv`` (every ``every``-th sample; the first state's velocity is 0). Positions
         outside the grid go to its nearest tile.
     """

@@ -12,7 +12,9 @@ instead of the goals (measured in ``notes/body_invariance_report.md``; docs/scie
   (:func:`angular_noise` of the demonstration's angles) and divides it by the same estimate
   on its own body simulated at noise 1 (:func:`calibration_trajectory`): the ratio
   (:func:`noise_factor`) is the torque noise that makes its body as noisy, in angle, as
-  the demonstrator's (it is never told the demonstrator's mass);
+  the demonstrator's (the estimate never uses the demonstrator's mass; which imitators
+  apply the measures is decided by the study's condition labels, see
+  :class:`~goalbayes.symbols.completion.CompletionStudyConfig`);
 * **time**: a pendulum of length ``l`` swings ``sqrt(l / l_demo)`` times slower; the
   imitator samples its actions every ``dt sqrt(l / l_demo)`` (:func:`natural_step`,
   :func:`natural_time`, a cubic spline), so that both movements have the same number
@@ -43,7 +45,6 @@ from goalbayes._validation import as_float_array, check_int, check_real
 from goalbayes.dimension import (
     WeibullGammaMixture,
     autocorrelation_time,
-    reference_scale,
 )
 from goalbayes.features import delay_embed
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
@@ -320,7 +321,7 @@ def pooled_likelihood(
         np.concatenate([demo_dist, cand]),
         demo_ref,
         n_features=embedded.shape[1],
-        scale=reference_scale(embedded),
+        scale=mixture._scale_of(embedded),
     )
     symbols = mixture.predict_from_distances(demo_dist, demo_ref)
     k = int(mixture.n_components_)

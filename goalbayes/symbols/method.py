@@ -36,6 +36,12 @@ this setting is in notes/dimension_report.md ("Shared configuration" section, se
   (:data:`goalbayes.recognition_study.METHOD`, notes/recognition_report.md).
 * ``sbc_goal``: 6 candidates per goal instead of 20, for cost only (200 replicates, each
   with its own candidates); the symbol settings are the shared ones.
+* ``completion_ablations``: 6 candidates per goal instead of 20, for cost only (a tuning
+  study of many variants, each a whole Fig. 10 grid); the symbol settings are the shared
+  ones.
+* ``fig12_single_shot``: 10 lags (embedding dimension 20, the paper's setting of Fig. 12):
+  a one-swing demonstration is too short to be compared with the paper at another
+  embedding; no held-out study chose it.
 
 :data:`TASK_SETTINGS` keeps what each task ran before the shared configuration existed
 (recognition K 3 / lags 20; completion K 20 / lags 5, 20 actions; inference K 10 / lags 5,
@@ -182,6 +188,16 @@ EXCEPTIONS: dict[str, MethodException] = {
         "dimension's balanced accuracy is 57.3 +- 2.1 % on held-out seeds 11000-11019, at "
         "K 3 / lags 20 94.9 +- 2.1 % (energy 93.9 %); either override alone stays near 75 % "
         "(goalbayes.recognition_study.METHOD, notes/recognition_report.md).",
+    ),
+    "completion_ablations": MethodException(
+        DEFAULT.replace(num_actions=6),
+        "cost only: a tuning study of many variants, each a whole Fig. 10 grid; its "
+        "comparisons are between variants at the same 6 actions per goal.",
+    ),
+    "fig12_single_shot": MethodException(
+        DEFAULT.replace(embedding_lags=10),
+        "the paper's Fig. 12 setting (embedding dimension 20 for one-swing demonstrations); "
+        "kept to compare with the paper, not chosen by a held-out study.",
     ),
     "sbc_goal": MethodException(
         DEFAULT.replace(num_actions=6),

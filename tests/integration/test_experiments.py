@@ -251,13 +251,22 @@ def test_goal_experiments_share_the_goal_settings(name):
         assert config.replace(theta_min=0.0).theta_min == 0.0
 
 
-@pytest.mark.parametrize("name", (*GOAL_EXPERIMENTS, "model_comparison"))
-def test_goal_experiments_run_the_shared_method(name):
-    from goalbayes.symbols import DEFAULT
+#: Experiments that run a task listed in EXCEPTIONS under the task's name.
+TASK_OF = {"fig06_recognition": "recognition", "recognition_sensitivity": "recognition"}
+
+
+@pytest.mark.parametrize("name", sorted(experiments.EXPERIMENTS))
+def test_every_experiment_runs_the_shared_method_or_a_recorded_exception(name):
+    from goalbayes.symbols import DEFAULT, MethodConfig
     from goalbayes.symbols.method import EXCEPTIONS
 
-    method = experiments.load(name).Config().method()
-    want = EXCEPTIONS[name].method if name in EXCEPTIONS else DEFAULT
+    config = experiments.load(name).Config()
+    method = config.method() if hasattr(config, "method") else None
+    if not isinstance(method, MethodConfig):  # runs no DoF method (fig04, fig13)
+        assert name in {"fig04_demonstrations", "fig13_irl"}
+        return
+    task = TASK_OF.get(name, name)
+    want = EXCEPTIONS[task].method if task in EXCEPTIONS else DEFAULT
     assert method == want
 
 

@@ -168,8 +168,11 @@ class CompletionStudyConfig(CompletionConfig):
     # 11000-11019 (20 actions per goal, same candidate random numbers) it gave the correct
     # sign on 20/20 seeds for mass 4 and length 2 with median t 67.9 and 68.3, against
     # 17/20 (median 43.5) and 20/20 (43.0) with "none", higher t on 19 of 20 seeds in each
-    # (notes/body_invariance_report.md). Nothing was chosen on those seeds; the measures
-    # were fixed on seeds 1000-1009 (notes/body_invariance_report.md, options b-d).
+    # (notes/body_invariance_report.md). Nothing was chosen on those seeds: the measures
+    # come from the study on tuning seeds 1000-1004 (options b-d of the same note; their
+    # combination was never chosen on those seeds alone), the cubic-spline resampling from
+    # unit-test simulations (seeds 5 and 7). Whether a body counts as "different" uses the
+    # condition's known body (the label of Fig. 10's conditions), not an estimate.
     body_invariance: str = "different"
     invariance_measures: tuple[str, ...] = INVARIANCE_MEASURES
 

@@ -78,10 +78,8 @@ def demo_likelihood_fields(
         "transient": config.transient,
         "dt": config.dt,
         "backend": config.backend,
-        "embedding_lags": config.embedding_lags,
-        "n_neighbors": config.n_neighbors,
-        "max_components": config.max_components,
-        "pseudocount": config.pseudocount,
+        # every symbol setting the fit uses, num_actions aside (it does not enter the fit)
+        "method": config.method().replace(num_actions=1).to_dict(),
         "random_state": child_seed(config.seed, "mixture") % (2**32),
     }
 
@@ -116,14 +114,7 @@ def demo_likelihood(
             if single_swing:
                 demo = single_swings(demo)
         with timer("fit_demonstration"):
-            lik = DoFLikelihood.fit(
-                demo,
-                embedding_lags=config.embedding_lags,
-                n_neighbors=config.n_neighbors,
-                max_components=config.max_components,
-                pseudocount=config.pseudocount,
-                random_state=random_state,
-            )
+            lik = DoFLikelihood.fit(demo, method=config.method(), random_state=random_state)
         lengths = [len(s) for s in demo] if single_swing else [int(demo.num_steps)]
         return {"likelihood": lik, "demo_samples": lengths}
 

@@ -327,8 +327,8 @@ def test_demo_is_a_trajectory():
 
 @pytest.mark.slow
 def test_held_out_targets():
-    """Held-out seeds (10000-10019) at pi/8 and pi/6, default settings; see
-    benchmarks/goal_targets_heldout.py and notes/inference_report.md (numbers, not a gate)."""
+    """The held-out block of the shared configuration (seeds 11000-11019) at pi/8, default
+    settings; see benchmarks/goal_targets_heldout.py and notes/inference_report.md."""
     import importlib.util
     import pathlib
 
@@ -336,7 +336,7 @@ def test_held_out_targets():
     spec = importlib.util.spec_from_file_location("heldout", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    out = mod.run(seeds=range(10000, 10020), theta_mins=(math.pi / 8,), stability=False)
+    out = mod.run(seeds=range(11000, 11020), theta_mins=(math.pi / 8,), stability=False)
     row = out["theta_min=0.3927"]
     assert row["goal_failed"]["pass_rate"] >= 0.9
 
@@ -365,7 +365,7 @@ def test_kinematic_and_composite_models(failed):
 
 @pytest.mark.slow
 def test_target_experiment_over_ten_seeds(tmp_path):
-    """The goal_targets experiment at its defaults (10 seeds from 100; minutes on 2 cores).
+    """The goal_targets experiment at its defaults (10 held-out seeds; minutes on 2 cores).
 
     Goal-failed seeds reach P(G < theta_min) >= 0.95 on at least 9 of 10 and the sampling
     engines agree with the refined grid within 0.1 in P (the held-out numbers are in
