@@ -23,7 +23,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
-import pickle
 import signal
 import sys
 import threading
@@ -149,9 +148,6 @@ class SerialExecutor(Executor):
             yield key, fn(shared, args)
 
 
-_WORKER_SHARED: dict[str, Any] = {}
-
-
 #: Seconds between a worker's checks that the process that started it is still alive.
 PARENT_CHECK_INTERVAL = 0.5
 
@@ -192,19 +188,15 @@ def _process_init(parent: int | None = None) -> None:
         _watch_parent(parent)
 
 
-def _process_call(fn: CellFn, token: str, blob: bytes, key: str, args: Any) -> Cell:
-    # the shared object travels pickled with every task but is unpickled once per grid
-    if token not in _WORKER_SHARED:
-        _WORKER_SHARED.clear()
-        _WORKER_SHARED[token] = pickle.loads(blob)
-    return key, fn(_WORKER_SHARED[token], args)
+def _process_call(fn: CellFn, shared: Any, key: str, args: Any) -> Cell:
+    return key, fn(shared, args)
 
 
 class ProcessExecutor(Executor):
     """A local process pool, kept for the executor's lifetime (so across grids).
 
-    The shared object of a grid is pickled once in this process; workers unpickle it
-    once per grid (keyed by a token), not once per cell.
+    The shared object of a grid travels with each cell, as multiprocessing sends any
+    argument (the grids' shared objects are small: Fig. 10's likelihood is about 50 kB).
 
     Args:
         workers: Number of processes (default: the usable cores).
@@ -221,7 +213,6 @@ class ProcessExecutor(Executor):
         methods = mp.get_all_start_methods()
         self.start_method = start_method or ("forkserver" if "forkserver" in methods else "spawn")
         self._pool: cf.ProcessPoolExecutor | None = None
-        self._grids = 0
 
     def _get_pool(self, fn: CellFn) -> cf.ProcessPoolExecutor:
         if self._pool is None:
@@ -240,10 +231,7 @@ class ProcessExecutor(Executor):
         if not cells:
             return
         pool = self._get_pool(fn)
-        self._grids += 1
-        token = f"{os.getpid()}-{id(self)}-{self._grids}"
-        blob = pickle.dumps(shared, protocol=pickle.HIGHEST_PROTOCOL)
-        futures = [pool.submit(_process_call, fn, token, blob, key, args) for key, args in cells]
+        futures = [pool.submit(_process_call, fn, shared, key, args) for key, args in cells]
         try:
             for fut in cf.as_completed(futures):
                 yield fut.result()
