@@ -11,8 +11,30 @@ Formats:
   ``trial=N`` when the file holds several).
 
 ``theta`` may be wrapped or unwrapped (it is unwrapped here); ``time`` must be strictly
-increasing and uniformly sampled (the step is estimated as the median difference; a
-relative spread above 1% is rejected).
+increasing. The sampling interval ``dt`` is the median time step.
+
+Lab files (timestamps with jitter, dropped samples):
+
+* **Jitter.** Every step may differ from ``dt`` by up to :data:`JITTER_TOLERANCE`
+  (25 %) of it. A series whose steps all lie within 1 % of ``dt`` is used as it is
+  (bit-identical); otherwise it is **resampled onto the uniform grid**
+  ``t0, t0 + dt, ...`` by a not-a-knot **cubic spline** through the unwrapped angle
+  (:class:`scipy.interpolate.CubicSpline`). Cubic, not linear: a pendulum's angle is
+  smooth, and a spline's error falls as ``dt**4`` where linear interpolation's falls as
+  ``dt**2`` and flattens every peak, which adds exactly the small-scale error the
+  pointwise dimensions are sensitive to (issue 23).
+* **Gaps.** A step of about ``k dt`` (``k >= 2``; more than 1 + the tolerance) is
+  ``k - 1`` dropped samples. Gaps of up to :data:`MAX_GAP_SAMPLES` dropped samples are
+  filled by the same spline, with a warning naming how many and where. A longer gap is
+  refused (naming its row), unless ``segment="longest"`` (``--segment longest``) asks for
+  the longest part of the series between such gaps.
+* **Another interval.** ``dt=X`` (``--dt X``) resamples the series onto an ``X``-s grid by
+  the same spline. Only a coarser interval is accepted (a finer one would invent data).
+
+A row that cannot be used is refused with its line number and the reason (an empty cell,
+text that is not a number, a missing column); a file that ends in the middle of its last
+row (no final newline and that row shorter than every other) has that row dropped, with a
+warning. Columns named twice are refused.
 
 The series must be one the observed body can have produced, since the candidates are
 simulated at its sampling interval (docs/science.md §3). Refused, each with a one-line
@@ -30,18 +52,23 @@ from __future__ import annotations
 import csv
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from goalbayes._files import regular_file
 from goalbayes._validation import check_int
 from goalbayes.sim.body import EnergyController, Pendulum
 from goalbayes.sim.simulator import BYTES_PER_SAMPLE, check_step_size
 from goalbayes.sim.trajectory import Trajectory, _one_line, one_trial, read_npz
 
 __all__ = [
+    "JITTER_TOLERANCE",
+    "MAX_GAP_SAMPLES",
     "MIN_SAMPLES",
+    "SEGMENTS",
     "as_demonstration",
     "check_plausible",
     "load_series",
@@ -65,6 +92,14 @@ SPEED_FACTOR = 3.0
 #: ``g / l + 4 sqrt(4 g / l) g / l + 4 noise_std / (m l^2)`` (gravity, the energy
 #: controller at gain 1, and the noise), which covers every body-made acceleration.
 ACCEL_FACTOR = 3.0
+#: Each time step may differ from the median step by this fraction of it (timestamp jitter).
+JITTER_TOLERANCE = 0.25
+#: Steps within this fraction of the median step are a uniform series, used unchanged.
+UNIFORM_TOLERANCE = 0.01
+#: Gaps of up to this many dropped samples are interpolated (with a warning).
+MAX_GAP_SAMPLES = 5
+#: What ``segment=`` accepts: ``None`` (the whole series) or ``"longest"``.
+SEGMENTS = (None, "longest")
 #: The candidate simulation used to state what a too-fine interval would cost.
 _CANDIDATE_EXAMPLE = (100, 60.0)  # trials, seconds
 
@@ -74,6 +109,8 @@ def load_series(
     *,
     trial: int | None = None,
     body: Pendulum | None = None,
+    segment: str | None = None,
+    dt: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Read and validate ``(time, theta)`` (seconds, radians) from a CSV or NPZ file.
 
@@ -84,21 +121,32 @@ def load_series(
             index); required then, refused as ambiguous otherwise.
         body: The body the series is checked against (:func:`check_plausible`); default
             the paper's pendulum ``Pendulum()`` (m = 1 kg, l = 1 m, g = 9.8, noise 1).
+        segment: ``None``: the whole series (a gap longer than :data:`MAX_GAP_SAMPLES`
+            is refused); ``"longest"``: the longest part between such gaps.
+        dt: Resample onto this interval (s; at least the series' own); default: keep it.
 
     Returns:
-        ``time (T,)`` and unwrapped ``theta (T,)``, float64.
+        ``time (T,)`` and unwrapped ``theta (T,)``, float64, uniformly sampled.
 
     Raises:
-        ValueError: file missing, a directory, unreadable or malformed; missing columns;
-            NaN/inf; non-monotonic or non-uniform time; fewer than :data:`MIN_SAMPLES`
-            samples; several trials without ``trial``; a series the body cannot have
-            produced (see :func:`check_plausible`).
+        ValueError: file missing, not a regular file, unreadable or malformed (naming
+            the line and the reason); missing or repeated columns; NaN/inf; complex
+            values; non-monotonic time, jitter beyond :data:`JITTER_TOLERANCE`, a long
+            gap; fewer than :data:`MIN_SAMPLES` samples; several trials without
+            ``trial``; a series the body cannot have produced (:func:`check_plausible`).
     """
     path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"{path}: is a directory, not a data file")
-    if not path.is_file():
-        raise ValueError(f"{path}: no such file")
+    if segment not in SEGMENTS:
+        raise ValueError(f"{path}: segment must be None or 'longest', got {_short(segment)}")
+    if dt is not None:
+        try:
+            dt = check_real_positive("dt", dt)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+    try:
+        regular_file(path, "data file")
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("data file ", "", 1)) from None
     suffix = path.suffix.lower()
     if suffix == ".npz":
         time, theta = _read_npz(path, trial)
@@ -109,12 +157,132 @@ def load_series(
     else:
         raise ValueError(f"{path}: unsupported format {suffix or '(none)'}; use .csv or .npz")
     time, theta = _validate(path, time, theta)
+    time, theta = regularise(time, theta, name=str(path), segment=segment, dt=dt)
     check_plausible(time, theta, body=Pendulum() if body is None else body, name=str(path))
     return time, np.unwrap(theta)
 
 
+def _short(value: object, limit: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_real_positive(name: str, value: object) -> float:
+    """``value`` as a positive finite float, or a one-line ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a positive number of seconds, got {_short(value)}")
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a positive number of seconds, got {_short(value)}")
+    return v
+
+
+def regularise(
+    time: np.ndarray,
+    theta: np.ndarray,
+    *,
+    name: str = "series",
+    segment: str | None = None,
+    dt: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A validated series (strictly increasing time) on a uniform grid (module docstring).
+
+    A series already uniform (every step within 1 % of the median) and no ``dt`` is
+    returned unchanged. Otherwise jitter within :data:`JITTER_TOLERANCE` and gaps of up to
+    :data:`MAX_GAP_SAMPLES` dropped samples are resampled by a cubic spline (a warning
+    names the gaps); a longer gap is refused, or with ``segment="longest"`` the longest
+    part between long gaps is kept (a warning says which).
+
+    Args:
+        time, theta: ``(T,)`` seconds and radians.
+        name: How the series is named in messages.
+        segment: ``None`` or ``"longest"``.
+        dt: Target interval (s); default the median step.
+
+    Returns:
+        ``time (T',)`` and ``theta (T',)`` (the angle unwrapped when resampled).
+    """
+    steps = np.diff(time)
+    step = float(np.median(steps))
+    ratio = steps / step
+    uniform = bool(np.all(np.abs(ratio - 1.0) <= UNIFORM_TOLERANCE))
+    if uniform and (dt is None or math.isclose(dt, step, rel_tol=UNIFORM_TOLERANCE)):
+        return time, theta
+    short = ratio < 1.0 - JITTER_TOLERANCE
+    if np.any(short):
+        i = int(np.flatnonzero(short)[0])
+        raise ValueError(
+            f"{name}: time step at sample {i + 1} is {steps[i]:.3g} s, less than "
+            f"{1 - JITTER_TOLERANCE:.0%} of the median {step:.3g} s: timestamps jitter beyond "
+            f"the tolerance (+-{JITTER_TOLERANCE:.0%} of the interval); not a uniformly "
+            "sampled series"
+        )
+    gap = ratio > 1.0 + JITTER_TOLERANCE
+    missing = np.where(gap, np.maximum(np.rint(ratio) - 1, 1), 0).astype(np.int64)
+    long_gap = missing > MAX_GAP_SAMPLES
+    theta = np.unwrap(theta)
+    if np.any(long_gap):
+        where = np.flatnonzero(long_gap)
+        if segment != "longest":
+            i = int(where[0])
+            raise ValueError(
+                f"{name}: {int(missing[i])} samples missing after sample {i} (t = "
+                f"{time[i]:.6g} s; gaps of up to {MAX_GAP_SAMPLES} are interpolated) and "
+                f"{len(where)} such gap(s) in all; use segment='longest' (--segment longest) "
+                "for the longest clean part"
+            )
+        bounds = np.concatenate([[0], where + 1, [time.size]])
+        lengths = np.diff(bounds)
+        k = int(np.argmax(lengths))
+        lo, hi = int(bounds[k]), int(bounds[k + 1])
+        warnings.warn(
+            f"{name}: using samples {lo} to {hi - 1} (t = {time[lo]:.6g} to "
+            f"{time[hi - 1]:.6g} s), the longest part between {len(where)} gap(s) of more "
+            f"than {MAX_GAP_SAMPLES} dropped samples",
+            UserWarning,
+            stacklevel=3,
+        )
+        time, theta, missing = time[lo:hi], theta[lo:hi], missing[lo : hi - 1]
+        if time.size < MIN_SAMPLES:
+            raise ValueError(
+                f"{name}: the longest part between gaps has {time.size} samples; need >= "
+                f"{MIN_SAMPLES}"
+            )
+    if missing.sum() > 0:
+        where = np.flatnonzero(missing)
+        first = int(where[0])
+        warnings.warn(
+            f"{name}: {int(missing.sum())} dropped sample(s) in {len(where)} gap(s) "
+            f"interpolated (cubic spline), the first after sample {first} (t = "
+            f"{time[first]:.6g} s)",
+            UserWarning,
+            stacklevel=3,
+        )
+    target = step if dt is None else dt
+    if target < step * (1 - UNIFORM_TOLERANCE):
+        raise ValueError(
+            f"{name}: dt = {target:.3g} s is finer than the series' interval {step:.3g} s; "
+            "resampling can only coarsen (omit dt, or give dt >= the interval)"
+        )
+    from scipy.interpolate import CubicSpline
+
+    n = int(math.floor((time[-1] - time[0]) / target + 1e-9)) + 1
+    if n < MIN_SAMPLES:
+        raise ValueError(
+            f"{name}: resampled at dt = {target:.3g} s the series has {n} samples; need >= "
+            f"{MIN_SAMPLES}"
+        )
+    grid = time[0] + target * np.arange(n)
+    return grid, CubicSpline(time, theta)(grid)
+
+
 def _read_npz(path: Path, trial: int | None) -> tuple[np.ndarray, np.ndarray]:
     arrays = read_npz(path, ("time", "theta"), what="series file (arrays time, theta)")
+    for k, v in arrays.items():
+        if v.dtype.kind == "c":
+            raise ValueError(
+                f"{path}: {k} holds complex numbers; an angle series is real (seconds, radians)"
+            )
     with np.load(path, allow_pickle=False) as data:
         is_trajectory = {"header", "omega", "clamped"} <= set(data.files)
     if is_trajectory:
@@ -152,18 +320,39 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 raise ValueError(
                     f"{path}: header must name the columns time and theta, got {shown}"
                 )
+            for k in ("time", "theta"):
+                cols = [i + 1 for i, n in enumerate(names) if n == k]
+                if len(cols) > 1:
+                    raise ValueError(
+                        f"{path}: column {k} appears {len(cols)} times (columns "
+                        f"{', '.join(map(str, cols))}); keep one"
+                    )
             it, ith = names.index("time"), names.index("theta")
-            time, theta = [], []
+            time, theta, lengths = [], [], []
             for line_no, row in enumerate(reader, start=2):
                 if not row or all(not c.strip() for c in row):
                     continue
-                try:
-                    time.append(float(row[it]))
-                    theta.append(float(row[ith]))
-                except (IndexError, ValueError):
-                    raise ValueError(
-                        f"{path}: line {line_no}: cannot read time and theta"
-                    ) from None
+                values = []
+                for col, k in ((it, "time"), (ith, "theta")):
+                    if col >= len(row):
+                        raise ValueError(
+                            f"{path}: line {line_no}: no {k} value (the row has {len(row)} "
+                            f"column(s), the header {len(names)})"
+                        )
+                    cell = row[col].strip()
+                    if not cell:
+                        raise ValueError(f"{path}: line {line_no}: empty cell in column {k}")
+                    try:
+                        values.append(float(cell))
+                    except ValueError:
+                        raise ValueError(
+                            f"{path}: line {line_no}: {k} value {_short(cell, 30)} is not a number"
+                        ) from None
+                time.append(values[0])
+                theta.append(values[1])
+                lengths.append((line_no, len(row[it].strip()), len(row[ith].strip())))
+            fh.seek(0, os.SEEK_END)
+            size = fh.tell()
     except csv.Error as exc:
         limit = csv.field_size_limit()
         if "field larger than field limit" in str(exc):
@@ -176,10 +365,43 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"{path}: not a UTF-8 text CSV file") from None
     except OSError as exc:
         raise ValueError(f"{path}: cannot read ({_one_line(exc)})") from None
+    if len(lengths) > 1 and size and not _ends_with_newline(path, size):
+        # An unterminated last row may have been cut in the middle of a number: if one of
+        # its cells is shorter than that column's median, it is not used (one sample).
+        last_line, *last = lengths[-1]
+        medians = np.median(np.asarray([n[1:] for n in lengths[:-1]]), axis=0)
+        if any(n < m for n, m in zip(last, medians, strict=True)):
+            warnings.warn(
+                f"{path}: line {last_line}, the last, was not used: the file ends without a "
+                "newline and that row's values are shorter than the column's usual, so it "
+                "looks cut",
+                UserWarning,
+                stacklevel=3,
+            )
+            time, theta = time[:-1], theta[:-1]
     return np.asarray(time, dtype=np.float64), np.asarray(theta, dtype=np.float64)
 
 
+def _ends_with_newline(path: Path, size: int) -> bool:
+    with open(path, "rb") as fh:
+        fh.seek(size - 1 if size > 0 else 0)
+        return fh.read(1) in (b"\n", b"\r")
+
+
 def _validate(path: Path, time: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    for k, v in (("time", time), ("theta", theta)):
+        kind = np.asarray(v).dtype.kind
+        if kind == "c":
+            raise ValueError(
+                f"{path}: {k} holds complex numbers; an angle series is real (seconds, radians)"
+            )
+        if kind not in "biuf":
+            raise ValueError(f"{path}: {k} must be numeric, got dtype {np.asarray(v).dtype}")
+    if np.asarray(time).dtype == np.float16:
+        raise ValueError(
+            f"{path}: time is stored as float16 (3 significant digits), too coarse for "
+            "timestamps; store it as float64 (or float32)"
+        )
     try:
         time = np.asarray(time, dtype=np.float64).reshape(-1) if np.ndim(time) <= 1 else None
         theta = np.asarray(theta, dtype=np.float64).reshape(-1) if np.ndim(theta) <= 1 else None
@@ -201,9 +423,6 @@ def _validate(path: Path, time: np.ndarray, theta: np.ndarray) -> tuple[np.ndarr
     if np.any(steps <= 0):
         i = int(np.flatnonzero(steps <= 0)[0])
         raise ValueError(f"{path}: time is not strictly increasing (at sample {i + 1})")
-    dt = float(np.median(steps))
-    if np.max(np.abs(steps - dt)) > 0.01 * dt:
-        raise ValueError(f"{path}: time is not uniformly sampled (step varies beyond 1%)")
     return time, theta
 
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes._files import atomic_write_bytes
+from goalbayes._files import atomic_write_bytes, check_npz_members, regular_file
 from goalbayes._validation import check_int
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Param, Pendulum
 from goalbayes.sim.dynamics import energy, wrap_angle
@@ -329,8 +329,8 @@ def read_npz(path: Path, names: tuple[str, ...], *, what: str = "NPZ file") -> d
     """
     if path.is_dir():
         raise ValueError(f"{path}: is a directory, not a {what}")
-    if not path.is_file():
-        raise ValueError(f"{path}: no such file")
+    regular_file(path, what)  # a FIFO, a device, a symlink loop: said, never opened
+    check_npz_members(path)  # a deflate bomb or a forged header: refused before allocating
     try:
         data = np.load(path, allow_pickle=False)
     except ValueError:  # numpy tried to unpickle: neither .npz nor .npy

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from goalbayes._files import read_text_file
 from goalbayes.workflow.files import to_jsonable
 
 __all__ = [
@@ -425,17 +426,16 @@ def config_from_mapping(cls: type[ExperimentConfig], data: Mapping[str, Any]) ->
 
 
 def _read_text(path: Path, what: str) -> str:
-    """A text file's contents (UTF-8, a leading BOM accepted) or a ConfigError naming it."""
+    """A text file's contents (UTF-8, a leading BOM accepted) or a ConfigError naming it.
+
+    Only a regular file of at most :data:`~goalbayes._files.MAX_TEXT_BYTES` is read: a named
+    pipe, a device (``/dev/zero``), a symlink loop or a huge file is refused by name, never
+    opened or read without bound.
+    """
     try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"{what} {path} does not exist") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{what} {path} is a directory, not a file") from None
-    except PermissionError:
-        raise ConfigError(f"{what} {path} cannot be read (permission denied)") from None
-    except OSError as exc:
-        raise ConfigError(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
+        data = read_text_file(path, what)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     try:
@@ -461,7 +461,15 @@ def load_config(cls: type[ExperimentConfig], path: str | os.PathLike) -> Experim
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
-    return config_from_mapping(cls, data)
+    except RecursionError:
+        raise ConfigError(
+            f"config file {path} nests tables or arrays too deeply; a config is a flat table "
+            "with a few [sections]"
+        ) from None
+    try:
+        return config_from_mapping(cls, data)
+    except RecursionError:
+        raise ConfigError(f"config file {path} nests values too deeply") from None
 
 
 def _toml_value(value: Any) -> str:
