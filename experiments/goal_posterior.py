@@ -18,9 +18,9 @@ ConfigError (a ValueError) with a one-line message.
 from __future__ import annotations
 
 import dataclasses
-import os
 import sys
 import time
+import warnings
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -45,6 +45,9 @@ class Config(GoalEngineConfig):
         observed_mass: Mass of the pendulum that produced the observed series (> 0).
         observed_length: Length of the pendulum that produced the observed series (> 0).
         observed_trial: The trial of an NPZ file holding several (None: the only one).
+        observed_dt: Resample the observed series onto this interval (s; None: its own).
+        observed_segment: None (the whole series) or "longest" (the longest part between
+            gaps too long to interpolate; goalbayes.sim.io).
         imitator_mass: Mass of the imitator's pendulum (> 0).
         imitator_length: Length of the imitator's pendulum (> 0).
         engine: Inference engine: grid, svi or importance.
@@ -70,6 +73,8 @@ class Config(GoalEngineConfig):
     observed_mass: float = 1.0
     observed_length: float = 1.0
     observed_trial: int | None = None
+    observed_dt: float | None = None
+    observed_segment: str | None = None
     imitator_mass: float = 1.0
     imitator_length: float = 1.0
     engine: str = "grid"
@@ -84,15 +89,31 @@ class Config(GoalEngineConfig):
             raise ConfigError(f"observed_trial must be >= 0, got {self.observed_trial}")
         if self.engine not in ("grid", "svi", "importance"):
             raise ConfigError(f"engine must be grid, svi or importance, got {self.engine!r}")
+        if self.observed_segment not in (None, "longest"):
+            raise ConfigError(
+                f"observed_segment must be unset or 'longest', got {self.observed_segment!r}"
+            )
+        if self.observed_dt is not None and not self.observed_dt > 0:
+            raise ConfigError(f"observed_dt must be > 0 s, got {self.observed_dt}")
         if self.observed_path is not None:
             from goalbayes.sim.io import load_series
 
             try:
-                load_series(
-                    self.observed_path, trial=self.observed_trial, body=self.observed_body()
-                )
+                with warnings.catch_warnings():  # said once, when the run reads it
+                    warnings.simplefilter("ignore")
+                    load_series(
+                        self.observed_path, body=self.observed_body(), **self.series_options()
+                    )
             except ValueError as exc:
                 raise ConfigError(str(exc)) from None
+
+    def series_options(self) -> dict:
+        """The reading options of :func:`goalbayes.sim.io.load_series` for the series."""
+        return {
+            "trial": self.observed_trial,
+            "dt": self.observed_dt,
+            "segment": self.observed_segment,
+        }
 
     def observed_body(self) -> Pendulum:
         """The :class:`~goalbayes.sim.Pendulum` that produced the observed series."""
@@ -112,7 +133,7 @@ def load_demonstration(config: Config):
         from goalbayes.sim.io import as_demonstration, load_series
 
         body = config.observed_body()
-        t, th = load_series(config.observed_path, trial=config.observed_trial, body=body)
+        t, th = load_series(config.observed_path, body=body, **config.series_options())
         keys = ("theta_min", "mass", "length", "noise_std")
         return as_demonstration(t, th, **{k: getattr(body, k) for k in keys})
     return config.demonstration(config.demo_goal, child_seed(config.seed, "demo"))
@@ -156,9 +177,7 @@ def main(config: Config, run: RunDir) -> dict:
     run.write_text("summary_table.csv", table_df.to_csv())
     t0 = time.perf_counter()
     idata = to_inference_data(post, seed=config.seed)
-    partial = run / ".posterior.nc.partial"
-    idata.to_netcdf(str(partial))
-    os.replace(partial, run / "posterior.nc")  # atomic: a killed run leaves no half file
+    run.write_netcdf("posterior.nc", idata)  # in memory, then atomic: no half file
     stages["arviz"] = time.perf_counter() - t0
 
     goals, probs = grid_post.marginal("G")

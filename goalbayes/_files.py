@@ -33,6 +33,7 @@ __all__ = [
     "npz_bytes",
     "read_npz",
     "read_text_file",
+    "write_reason",
     "regular_file",
 ]
 
@@ -75,7 +76,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TEMP_SUFFIX)
     except OSError as exc:
-        raise type(exc)(exc.errno, _write_reason(exc), str(path)) from None
+        raise type(exc)(exc.errno, write_reason(exc), str(path)) from None
     try:
         os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as fh:
@@ -87,14 +88,14 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
         # name the destination the caller gave, never the temporary
-        raise type(exc)(exc.errno, _write_reason(exc), str(path)) from None
+        raise type(exc)(exc.errno, write_reason(exc), str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
 
 
-def _write_reason(exc: OSError) -> str:
+def write_reason(exc: OSError) -> str:
     """The reason a write failed, in words a user acts on."""
     if exc.errno in (errno.ENOSPC, errno.EDQUOT):
         return "cannot write: no space left on the device (or over quota)"

@@ -30,8 +30,9 @@ import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
+from goalbayes._files import regular_file
 from goalbayes._validation import check_int, check_real
-from goalbayes.workflow.config import ConfigError, load_config, toml_from_config
+from goalbayes.workflow.config import MAX_SEED, ConfigError, load_config, toml_from_config
 from goalbayes.workflow.files import FIGURE_FORMATS
 from goalbayes.workflow.runner import HEADLINE_ROWS, execute, print_result
 
@@ -48,7 +49,8 @@ INFER_OPTIONS: dict[str, tuple[str, ...]] = {
     "noise_std": ("noise_std",),
     "mass": ("observed_mass", "demo_mass", "mass"),
     "length": ("observed_length", "demo_length", "length"),
-    "dt": ("dt",),
+    "dt": ("observed_dt",),
+    "segment": ("observed_segment",),
     "trial": ("trial", "observed_trial"),
 }
 #: Columns of ``compare``'s table a user reads, in this order.
@@ -89,6 +91,7 @@ def _argument(kind: type, check, **bounds: Any):
 
 _positive_int = _argument(int, check_int, min=1)
 _nonnegative_int = _argument(int, check_int, min=0)
+_seed = _argument(int, check_int, min=0, max=MAX_SEED)
 _positive_float = _argument(float, check_real, min=0.0, closed="neither")
 _nonnegative_float = _argument(float, check_real, min=0.0)
 
@@ -109,7 +112,10 @@ def _config(module, args: argparse.Namespace, **overrides: Any):
     path = getattr(args, "config", None)
     cfg = load_config(module.Config, path) if path else module.Config()
     if getattr(args, "smoke", False):
-        cfg = cfg.smoke()
+        smoke = cfg.smoke()
+        if path:
+            _say_smoke_overrides(module.Config(), cfg, smoke, path)
+        cfg = smoke
     if getattr(args, "seed", None) is not None:
         cfg = cfg.replace(seed=args.seed)
     if overrides:
@@ -118,6 +124,20 @@ def _config(module, args: argparse.Namespace, **overrides: Any):
         except TypeError as exc:
             raise ConfigError(str(exc)) from exc
     return cfg
+
+
+def _say_smoke_overrides(default, loaded, smoke, path) -> None:
+    """One stderr line naming the values of ``--config`` that ``--smoke`` replaced."""
+    mine, theirs = loaded.to_dict(), smoke.to_dict()
+    base = default.to_dict()
+    changed = [k for k in mine if mine[k] != base.get(k) and theirs.get(k) != mine[k]]
+    if changed:
+        shown = ", ".join(f"{k} {mine[k]!r} -> {theirs[k]!r}" for k in changed[:8])
+        more = f" and {len(changed) - 8} more" if len(changed) > 8 else ""
+        print(
+            f"note: --smoke replaced values set in {path}: {shown}{more}",
+            file=sys.stderr,
+        )
 
 
 def _cache(args: argparse.Namespace):
@@ -163,6 +183,7 @@ def _run_module(module, cfg, args: argparse.Namespace, out, executor=None) -> tu
         cache=_cache(args),
         progress=_progress(args),
         fresh=getattr(args, "fresh", False),
+        force=getattr(args, "force", False),
         figure_format=getattr(args, "format", None),
         dpi=getattr(args, "dpi", None),
     )
@@ -227,10 +248,10 @@ def _cmd_infer(args: argparse.Namespace) -> int:
             ) from None
         raise
     path = Path(args.path)
-    if path.is_dir():
-        raise CliError(f"data file {path} is a directory, not a file")
-    if not path.is_file():
-        raise CliError(f"data file {path} does not exist")
+    try:
+        regular_file(path, "data file")  # a FIFO, a device, a loop: said, never opened
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
     fields = {f.name for f in dataclasses.fields(module.Config)}
     path_field = next((f for f in INFER_PATH_FIELDS if f in fields), None)
     if path_field is None:
@@ -362,12 +383,18 @@ def build_parser() -> argparse.ArgumentParser:
             help="run directory (default: runs/NAME-<config hash>, so the same command "
             "resumes the same run)",
         )
-        g.add_argument("--seed", type=_nonnegative_int, metavar="N", help="override the seed")
+        g.add_argument("--seed", type=_seed, metavar="N", help="override the seed")
         g.add_argument("--smoke", action="store_true", help="the seconds-long CI variant")
         g.add_argument(
             "--fresh",
             action="store_true",
             help="discard the stored cells of a previous run in --out instead of resuming",
+        )
+        g.add_argument(
+            "--force",
+            action="store_true",
+            help="write into an existing folder that holds other files (they are never "
+            "overwritten or removed)",
         )
         g.add_argument(
             "--cache-dir",
@@ -427,7 +454,15 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--mass", type=_positive_float, metavar="KG", help="its mass")
     g.add_argument("--length", type=_positive_float, metavar="M", help="its length")
     g.add_argument(
-        "--dt", type=_positive_float, metavar="S", help="simulation step of the candidates (s)"
+        "--dt",
+        type=_positive_float,
+        metavar="S",
+        help="resample the series onto this interval (s; coarser than its own)",
+    )
+    g.add_argument(
+        "--segment",
+        choices=("longest",),
+        help="use the longest part between gaps too long to interpolate",
     )
     g.add_argument(
         "--trial", type=_nonnegative_int, metavar="N", help="which trial of a multi-trial file"
@@ -461,7 +496,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("experiment", metavar="EXPERIMENT")
     p.add_argument("--smoke", action="store_true", help="the smoke variant")
     p.add_argument("--config", metavar="FILE.toml", help="start from this config")
-    p.add_argument("--seed", type=_nonnegative_int, metavar="N")
+    p.add_argument("--seed", type=_seed, metavar="N")
     p.add_argument("--bare", action="store_true", help="no comment above each key")
     p.set_defaults(func=_cmd_config)
 

@@ -34,6 +34,7 @@ from goalbayes.workflow.files import to_jsonable
 
 __all__ = [
     "MAX_GRID_POINTS",
+    "MAX_SEED",
     "ArmDemonstrationConfig",
     "ConfigError",
     "DemonstrationConfig",
@@ -49,6 +50,10 @@ __all__ = [
 #: Largest grid :func:`regular_grid` builds (a million points: 8 MB of goals, and far more
 #: cells than any experiment can simulate on one machine).
 MAX_GRID_POINTS = 1_000_000
+
+
+#: Largest seed (torch and NumPy take 64-bit signed seeds).
+MAX_SEED = 2**63 - 1
 
 
 class ConfigError(ValueError):
@@ -210,8 +215,8 @@ class ExperimentConfig:
 
     def validate(self) -> None:
         """Range checks; raise :class:`ConfigError` naming the key."""
-        if self.seed < 0:
-            raise ConfigError(f"seed must be >= 0, got {self.seed}")
+        if not 0 <= self.seed <= MAX_SEED:
+            raise ConfigError(f"seed must be an integer in [0, {MAX_SEED}], got {self.seed}")
 
     def smoke(self) -> ExperimentConfig:
         """The smoke variant of this config (default: unchanged)."""

@@ -29,11 +29,15 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
+    "figure_bytes",
+    "json_text",
+    "netcdf_bytes",
     "npz_bytes",
     "read_npz",
     "save_figure",
     "table_csv",
     "table_markdown",
+    "table_text",
     "to_jsonable",
     "write_table",
 ]
@@ -75,9 +79,32 @@ def to_jsonable(obj: Any) -> Any:
     return obj
 
 
+def json_text(obj: Any) -> str:
+    """The JSON text of :func:`to_jsonable` ``(obj)`` (sorted keys, indented, final newline)."""
+    return json.dumps(to_jsonable(obj), indent=2, sort_keys=True) + "\n"
+
+
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> Path:
     """Atomic JSON write of :func:`to_jsonable` ``(obj)`` (sorted keys, indented)."""
-    return atomic_write_text(path, json.dumps(to_jsonable(obj), indent=2, sort_keys=True) + "\n")
+    return atomic_write_text(path, json_text(obj))
+
+
+def netcdf_bytes(idata: Any) -> bytes:
+    """The NetCDF-4 bytes of an arviz ``InferenceData`` (one HDF5 group per arviz group,
+    numeric variables zlib-compressed, as ``InferenceData.to_netcdf`` writes them), built in
+    memory: HDF5 writing onto a full disk or past ``ulimit -f`` crashed the process."""
+    buf = io.BytesIO()
+    mode = "w"
+    for group in idata.groups():
+        ds = getattr(idata, group)
+        encoding = {
+            name: {"zlib": True}
+            for name, var in ds.data_vars.items()
+            if np.issubdtype(var.dtype, np.number) or np.issubdtype(var.dtype, np.bool_)
+        }
+        ds.to_netcdf(buf, mode=mode, group=group, engine="h5netcdf", encoding=encoding)
+        mode = "a"
+    return buf.getvalue()
 
 
 # --------------------------------------------------------------------------- tables
@@ -150,13 +177,24 @@ def write_table(
         fmt: ``"csv"`` or ``"markdown"``; default from the suffix (``.md`` -> Markdown,
             anything else CSV).
     """
+    return atomic_write_text(path, table_text(path, header, rows, fmt=fmt))
+
+
+def table_text(
+    path: str | os.PathLike,
+    header: Sequence[str] | None,
+    rows: Sequence[Sequence[Any]] | Sequence[Mapping[str, Any]],
+    *,
+    fmt: str | None = None,
+) -> str:
+    """The text :func:`write_table` writes to ``path`` (CSV, or Markdown for ``.md``)."""
     path = Path(path)
     if fmt is None:
         fmt = "markdown" if path.suffix.lower() in (".md", ".markdown") else "csv"
     if fmt == "csv":
-        return atomic_write_text(path, table_csv(header, rows))
+        return table_csv(header, rows)
     if fmt == "markdown":
-        return atomic_write_text(path, table_markdown(header, rows))
+        return table_markdown(header, rows)
     raise ValueError(f"table format must be csv or markdown, got {fmt!r}")
 
 
@@ -181,6 +219,19 @@ def save_figure(
     Returns:
         The path written.
     """
+    path, data = figure_bytes(fig, path, format=format, dpi=dpi, **kwargs)
+    return atomic_write_bytes(path, data)
+
+
+def figure_bytes(
+    fig: Any,
+    path: str | os.PathLike,
+    *,
+    format: str | None = None,
+    dpi: float | None = None,
+    **kwargs: Any,
+) -> tuple[Path, bytes]:
+    """``(path, bytes)`` :func:`save_figure` would write (the figure is closed)."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
@@ -198,4 +249,4 @@ def save_figure(
         **kwargs,
     )
     plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    return path, buf.getvalue()

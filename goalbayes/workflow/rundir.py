@@ -5,35 +5,44 @@ A run directory holds ``config.json`` (the effective config, ``experiment`` firs
 ``manifest.json`` (provenance), ``summary.json`` and whatever the experiment writes, each
 written atomically, and ``cells/<grid>/<key>.npz``, one file per finished grid cell, so a
 killed run started again recomputes only the unfinished cells.
+
+Ownership: every file a run writes is recorded, with its SHA-256, in the run's ledger
+``.goalbayes-files`` (one JSON line per write, appended before the file is renamed into
+place). A run overwrites only files its ledger lists, resumes only cells whose content
+still has the recorded hash (an altered, replaced or wrong-shaped cell is recomputed, with
+a warning), and ``--fresh`` removes only the cells it wrote. A folder is a run directory
+when it holds a ledger (or, for runs made before ledgers, a complete ``manifest.json``).
 """
 
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import os
 import platform
 import re
 import subprocess
 import sys
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from goalbayes._files import regular_file_os
 from goalbayes._validation import check_choice, check_real
 from goalbayes.workflow.config import ConfigError
 from goalbayes.workflow.files import (
     FIGURE_FORMATS,
     TEMP_SUFFIX,
     atomic_write_bytes,
-    atomic_write_json,
-    atomic_write_text,
+    figure_bytes,
+    json_text,
     npz_bytes,
     read_npz,
-    save_figure,
-    write_table,
+    table_text,
 )
 
 if TYPE_CHECKING:
@@ -41,6 +50,8 @@ if TYPE_CHECKING:
     from goalbayes.workflow.executors import Executor
 
 __all__ = [
+    "LEDGER",
+    "Ledger",
     "RunDir",
     "RunLock",
     "is_run_directory",
@@ -130,15 +141,172 @@ def _json_object(path: Path) -> dict[str, Any] | None:
     return data if isinstance(data, dict) else None
 
 
-def is_run_directory(path: str | os.PathLike) -> bool:
-    """Whether ``path`` holds a run: its ``manifest.json`` or ``config.json`` (written
-    first, so also a run killed early) is a JSON object naming an ``experiment``."""
+#: The file of a run directory that lists the files the run wrote (see the module docstring).
+LEDGER = ".goalbayes-files"
+_LEDGER_HEADER = "goalbayes-run-files/1"
+#: Keys a ``manifest.json`` of a run made before ledgers holds (:func:`manifest`).
+_MANIFEST_KEYS = frozenset({"experiment", "versions", "seed", "argv", "git_commit"})
+
+
+def _has_ledger(path: Path) -> bool:
+    try:
+        with open(path / LEDGER, encoding="utf-8") as fh:
+            return fh.readline().strip() == json.dumps(_LEDGER_HEADER)
+    except (OSError, ValueError):
+        return False
+
+
+def is_legacy_run_directory(path: str | os.PathLike) -> bool:
+    """Whether ``path`` holds a run made before ledgers: a ``manifest.json`` with every key
+    :func:`manifest` writes (``{"experiment": "x"}`` alone is not a run)."""
     path = Path(path)
-    for name in ("manifest.json", "config.json"):
-        data = _json_object(path / name)
-        if data is not None and isinstance(data.get("experiment"), str):
+    data = _json_object(path / "manifest.json")
+    return (
+        data is not None
+        and _MANIFEST_KEYS <= set(data)
+        and isinstance(data.get("experiment"), str)
+        and isinstance(data.get("versions"), dict)
+    )
+
+
+def is_run_directory(path: str | os.PathLike) -> bool:
+    """Whether ``path`` holds a run: its ledger (:data:`LEDGER`, written before anything
+    else, so also a run killed early), or a complete legacy ``manifest.json``."""
+    path = Path(path)
+    return _has_ledger(path) or is_legacy_run_directory(path)
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+class Ledger:
+    """The record of the files a run wrote: ``relative path -> SHA-256``.
+
+    One JSON line per event, appended (and flushed) before the file is renamed into place,
+    so a killed run leaves at most an entry for a file it did not finish (which then does
+    not match its hash and is recomputed or overwritten). A legacy run directory (made
+    before ledgers) is adopted: its files are trusted as the run's, as they always were.
+
+    Args:
+        root: The run directory.
+        legacy: Adopt a run directory made before ledgers.
+    """
+
+    def __init__(self, root: Path, *, legacy: bool = False) -> None:
+        self.root = Path(root)
+        self.path = self.root / LEDGER
+        self.legacy = legacy
+        self.entries: dict[str, str] = {}
+        self._load()
+        if legacy and not self.legacy_recorded:
+            self._append(["*", "legacy"])
+            self.legacy_recorded = True
+
+    def _load(self) -> None:
+        self.legacy_recorded = False
+        try:
+            lines = self.path.read_text(encoding="utf-8").splitlines()
+        except FileNotFoundError:
+            return
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"run ledger {self.path} cannot be read: {exc}") from None
+        for line in lines[1:]:
+            try:
+                op, rel = json.loads(line)
+            except (ValueError, TypeError):
+                continue  # a line cut by a kill: ignored
+            if op == "-":
+                self.entries.pop(rel, None)
+            elif op == "*":
+                self.legacy = self.legacy_recorded = True
+            elif isinstance(op, str) and isinstance(rel, str):
+                self.entries[rel] = op
+
+    def _append(self, item: list[str]) -> None:
+        new = not self.path.exists()
+        try:
+            with open(self.path, "a", encoding="utf-8") as fh:
+                if new:
+                    fh.write(json.dumps(_LEDGER_HEADER) + "\n")
+                fh.write(json.dumps(item) + "\n")
+        except OSError as exc:
+            from goalbayes._files import write_reason
+
+            raise type(exc)(exc.errno, write_reason(exc), str(self.path)) from None
+
+    def rel(self, path: Path) -> str:
+        """``path`` relative to the run directory (POSIX form)."""
+        return Path(os.path.relpath(path, self.root)).as_posix()
+
+    def owns(self, path: Path) -> bool:
+        """Whether the run wrote ``path`` (or the directory is a legacy one)."""
+        return self.legacy or self.rel(path) in self.entries
+
+    def matches(self, path: Path, data: bytes) -> bool:
+        """Whether ``data`` (``path``'s content) is what the run wrote there."""
+        if self.legacy and self.rel(path) not in self.entries:
             return True
-    return False
+        return self.entries.get(self.rel(path)) == _sha256(data)
+
+    def record(self, path: Path, data: bytes) -> None:
+        """Note that the run writes ``data`` to ``path`` (call before the rename)."""
+        digest = _sha256(data)
+        rel = self.rel(path)
+        self._append([digest, rel])
+        self.entries[rel] = digest
+
+    def forget(self, path: Path) -> None:
+        """Note that ``path`` was removed."""
+        rel = self.rel(path)
+        if rel in self.entries:
+            self._append(["-", rel])
+            self.entries.pop(rel)
+
+    def files(self) -> dict[str, str]:
+        """``relative path -> SHA-256`` of every file the run wrote (sorted)."""
+        return dict(sorted(self.entries.items()))
+
+
+def remove_own_cells(root: Path, ledger: Ledger) -> tuple[int, int]:
+    """Delete the cell files of ``root/cells`` that the run wrote and that still hold what
+    it wrote; everything else there (a user's files, a changed file) is kept.
+
+    Returns:
+        ``(removed, kept)`` file counts.
+    """
+    cells = root / "cells"
+    if cells.is_symlink():  # drop the link, never what it points to
+        cells.unlink()
+        return 0, 0
+    removed = kept = 0
+    if not cells.is_dir():
+        return 0, 0
+    for p in sorted(cells.rglob("*")):
+        if p.is_dir() and not p.is_symlink():
+            continue
+        try:
+            ours = p.is_file() and not p.is_symlink() and ledger.owns(p)
+            if ours and not ledger.legacy:
+                ours = ledger.matches(p, p.read_bytes())
+        except OSError:
+            ours = False
+        if ours or (p.is_symlink() and ledger.owns(p)):
+            p.unlink()
+            ledger.forget(p)
+            removed += 1
+        else:
+            kept += 1
+    for d in sorted((d for d in cells.rglob("*") if d.is_dir()), reverse=True):
+        try:
+            d.rmdir()  # only empty folders
+        except OSError:
+            pass
+    try:
+        cells.rmdir()
+    except OSError:
+        pass
+    return removed, kept
 
 
 #: How deep below a run directory its own folders go (``rows/<row>/cells/<grid>``).
@@ -247,6 +415,7 @@ class RunDir:
         progress: bool | None = None,
         figure_format: str | None = None,
         dpi: float | None = None,
+        ledger: Ledger | None = None,
     ) -> None:
         if str(path) == "":
             raise ConfigError("the run directory must not be empty (use --out DIR)")
@@ -267,6 +436,7 @@ class RunDir:
         if not os.access(self.path, os.W_OK):
             raise ConfigError(f"run directory {self.path} is not writable")
         self._executor = executor
+        self.ledger = ledger if ledger is not None else Ledger(self.path)
         self.cache = cache
         self.progress = progress
         self.figure_format = figure_format
@@ -295,31 +465,58 @@ class RunDir:
             progress=self.progress,
             figure_format=self.figure_format,
             dpi=self.dpi,
+            ledger=self.ledger,
         )
         sub.cell_stats = self.cell_stats
         return sub
 
+    def write_bytes(self, name: str, data: bytes, *, fsync: bool = True) -> Path:
+        """Atomic file ``name`` of ``data``, recorded in the run's ledger.
+
+        Raises:
+            ConfigError: ``name`` exists and the run did not write it (a user's file is
+                never overwritten).
+            OSError: The file cannot be written (a full disk, no permission): one line,
+                and no partial file is left.
+        """
+        path = self.path / name
+        if (path.exists() or path.is_symlink()) and not self.ledger.owns(path):
+            raise ConfigError(
+                f"{path} exists and was not written by this run; it is left as it is (move "
+                "it away or use another --out)"
+            )
+        self.ledger.record(path, data)
+        return atomic_write_bytes(path, data, fsync=fsync)
+
     def write_json(self, name: str, obj: Any) -> Path:
         """Atomic JSON file ``name`` (see :func:`~goalbayes.workflow.files.to_jsonable`)."""
-        return atomic_write_json(self.path / name, obj)
+        return self.write_bytes(name, json_text(obj).encode("utf-8"))
 
     def write_text(self, name: str, text: str) -> Path:
         """Atomic UTF-8 text file ``name``."""
-        return atomic_write_text(self.path / name, text)
+        return self.write_bytes(name, text.encode("utf-8"))
 
     def write_npz(self, name: str, **arrays: Any) -> Path:
         """Atomic ``np.savez``."""
-        return atomic_write_bytes(self.path / name, npz_bytes(arrays))
+        return self.write_bytes(name, npz_bytes(arrays))
 
     def write_table(self, name: str, header: Sequence[str] | None, rows: Sequence[Any]) -> Path:
         """Atomic CSV or Markdown table (by the suffix; see
         :func:`~goalbayes.workflow.files.write_table`)."""
-        return write_table(self.path / name, header, rows)
+        return self.write_bytes(name, table_text(name, header, rows).encode("utf-8"))
 
     def save_figure(self, name: str, fig: Any) -> Path:
         """Save and close ``fig`` as ``name`` in the run's figure format and resolution
         (the suffix of ``name`` is replaced when a format was chosen)."""
-        return save_figure(fig, self.path / name, format=self.figure_format, dpi=self.dpi)
+        name, data = figure_bytes(fig, name, format=self.figure_format, dpi=self.dpi)
+        return self.write_bytes(name, data)
+
+    def write_netcdf(self, name: str, idata: Any) -> Path:
+        """An arviz ``InferenceData`` as NetCDF ``name``, built in memory first so a full
+        disk is one ``OSError`` line (HDF5 writing to a full disk crashed the process)."""
+        from goalbayes.workflow.files import netcdf_bytes
+
+        return self.write_bytes(name, netcdf_bytes(idata))
 
     def record_cache_hits(self, namespace: str, hits: Iterable[bool]) -> None:
         """Count cache lookups made elsewhere (in grid cells, on workers) into the run's
@@ -363,9 +560,18 @@ class RunDir:
             p = folder / f"{key}.npz"
             if p.exists():
                 try:
+                    regular_file_os(p)
+                    if not self.ledger.matches(p, p.read_bytes()):
+                        warnings.warn(
+                            f"cell {p} is not what this run wrote there (its content "
+                            "changed); recomputed",
+                            UserWarning,
+                            stacklevel=2,
+                        )
+                        raise ValueError("changed")
                     results[key] = read_npz(p)
                     continue
-                except (OSError, ValueError):  # unreadable: recompute
+                except (OSError, ValueError):  # unreadable or changed: recompute
                     pass
             todo.append((key, args))
         self.cell_stats["resumed"] += len(cells) - len(todo)
@@ -374,7 +580,7 @@ class RunDir:
         ) as bar:
             for key, res in self.executor.map_cells(fn, shared, todo):
                 arrays = {k: np.asarray(v) for k, v in res.items()}
-                atomic_write_bytes(folder / f"{key}.npz", npz_bytes(arrays))
+                self.write_bytes(f"cells/{name}/{key}.npz", npz_bytes(arrays))
                 results[key] = arrays
                 self.cell_stats["computed"] += 1
                 bar.update()

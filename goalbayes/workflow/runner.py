@@ -17,9 +17,9 @@ import argparse
 import datetime as _dt
 import json
 import os
-import shutil
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import ModuleType
@@ -29,11 +29,15 @@ from goalbayes.workflow.budget import check_budget
 from goalbayes.workflow.config import ConfigError, ExperimentConfig, config_hash, load_config
 from goalbayes.workflow.files import to_jsonable
 from goalbayes.workflow.rundir import (
+    LEDGER,
+    Ledger,
     RunDir,
     RunLock,
+    is_legacy_run_directory,
     is_run_directory,
     manifest,
     method_record,
+    remove_own_cells,
     remove_stale_temporaries,
 )
 
@@ -60,6 +64,56 @@ def default_run_path(
     return Path(root) / f"{name}-{stamp}"
 
 
+#: Entries of a folder that do not make it "non-empty" for :func:`check_destination`.
+_IGNORED_ENTRIES = (".lock", LEDGER)
+
+
+def check_destination(out: str | os.PathLike, *, force: bool = False) -> Path:
+    """Refuse a run directory that would put a user's files at risk.
+
+    Refused always: the file-system root, the user's home folder, and an unexpanded
+    ``~``. Refused unless ``force``: an existing folder that holds anything and is not a
+    run directory (:func:`~goalbayes.workflow.rundir.is_run_directory`). Even with
+    ``force`` a user's file is never overwritten: the run's writes are checked against its
+    ledger (:class:`~goalbayes.workflow.rundir.RunDir`).
+
+    Returns:
+        ``out`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        ConfigError: one line naming the folder and what would work.
+    """
+    path = Path(out)
+    text = str(out)
+    if text.startswith("~"):
+        raise ConfigError(
+            f"--out {text}: '~' was not expanded (quoted?); give the folder's full path"
+        )
+    try:
+        resolved = path.resolve()
+    except (OSError, RuntimeError) as exc:
+        raise ConfigError(f"--out {path}: cannot resolve the path ({exc})") from None
+    home = Path(os.path.expanduser("~")).resolve()
+    if resolved == Path(resolved.anchor) or resolved == home:
+        what = "the file-system root" if resolved == Path(resolved.anchor) else "your home folder"
+        raise ConfigError(
+            f"--out {path} is {what}; a run writes several files, so name a new folder "
+            f"such as {path / 'goalbayes-run'}"
+        )
+    if path.is_dir() and not force and not is_run_directory(path):
+        try:
+            entries = [p.name for p in path.iterdir() if p.name not in _IGNORED_ENTRIES]
+        except OSError as exc:
+            raise ConfigError(f"--out {path} cannot be listed: {exc.strerror or exc}") from None
+        if entries:
+            raise ConfigError(
+                f"--out {path} holds {len(entries)} file(s) and is not a run directory; "
+                "use a new or empty folder, or --force to write beside them (files of yours "
+                "are never overwritten)"
+            )
+    return path
+
+
 def _config_diff(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
     keys = set(old) | set(new)
     return sorted(k for k in keys if old.get(k, object()) != new.get(k, object()))
@@ -77,6 +131,7 @@ def execute(
     fresh: bool = False,
     figure_format: str | None = None,
     dpi: float | None = None,
+    force: bool = False,
 ) -> tuple[RunDir, dict[str, Any]]:
     """Run ``main(config, run)`` in a run directory and record config, manifest and summary.
 
@@ -95,6 +150,8 @@ def execute(
         fresh: Discard stored cells and any previous config in ``out``.
         figure_format: Figure format (``png``, ``pdf``, ``svg``; default png).
         dpi: Resolution of raster figures (default 120).
+        force: Write into an existing non-empty folder that is not a run directory
+            (:func:`check_destination`); the user's files there are still never touched.
 
     Returns:
         The run directory and the summary dict.
@@ -107,8 +164,13 @@ def execute(
     if out is not None and str(out).strip() == "":
         raise ConfigError("the run directory must not be empty (use --out DIR)")
     check_budget(config)
+    path = check_destination(
+        out if out is not None else default_run_path(name, config), force=force
+    )
+    legacy = is_legacy_run_directory(path) and not (path / LEDGER).exists()
     run = RunDir(
-        out if out is not None else default_run_path(name, config),
+        path,
+        ledger=Ledger(path, legacy=legacy) if path.is_dir() else None,
         executor=executor,
         cache=cache,
         progress=progress,
@@ -131,11 +193,14 @@ def execute(
                     f"({', '.join(diff)}); use another --out or --fresh"
                 )
         if fresh and is_run_directory(run.path):
-            cells = run / "cells"
-            if cells.is_symlink():  # drop the link, never what it points to
-                cells.unlink()
-            else:
-                shutil.rmtree(cells, ignore_errors=True)
+            _, kept = remove_own_cells(run.path, run.ledger)
+            if kept:
+                warnings.warn(
+                    f"--fresh kept {kept} file(s) in {run / 'cells'} that this run did not "
+                    "write (or that changed since)",
+                    UserWarning,
+                    stacklevel=2,
+                )
         run.write_json("config.json", effective)
         method = method_record(config)  # before the run: a failing method() costs nothing
         start = time.perf_counter()
@@ -143,7 +208,7 @@ def execute(
         summary = dict(main(config, run))
         wall = time.perf_counter() - start
         run.write_json("summary.json", summary)
-        extra: dict[str, Any] = {"cells": dict(run.cell_stats)}
+        extra: dict[str, Any] = {"cells": dict(run.cell_stats), "files": run.ledger.files()}
         if method is not None:
             extra["method"] = method
         if executor is not None:

@@ -139,7 +139,8 @@ def test_infer_body_flags_reach_the_config(tmp_path, capsys, monkeypatch):
     argv = ["infer", str(data), "--noise-std", "0.3", "--dt", "0.02", "--theta-min", "0.2"]
     assert main(argv) == 2
     capsys.readouterr()
-    assert seen["cfg"]["noise_std"] == 0.3 and seen["cfg"]["dt"] == 0.02
+    # --dt resamples the series (issue 23); as the candidates' step it changed nothing
+    assert seen["cfg"]["noise_std"] == 0.3 and seen["cfg"]["observed_dt"] == 0.02
     assert seen["cfg"]["theta_min"] == 0.2
     for flag, value in (("--mass", "2"), ("--length", "1.5"), ("--trial", "1")):
         code = main(["infer", str(data), flag, value])

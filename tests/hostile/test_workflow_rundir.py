@@ -43,7 +43,9 @@ def test_out_onto_a_users_folder_deletes_none_of_its_hidden_tmp_files(tmp_path):
     ]
     for p in mine:
         p.write_text("precious")
-    execute("toy", _main, Cfg(), home)
+    with pytest.raises(ConfigError, match="not a run directory"):  # issue 26: refused
+        execute("toy", _main, Cfg(), home)
+    execute("toy", _main, Cfg(), home, force=True)  # the user insists
     assert all(p.read_text() == "precious" for p in mine)
     # inside the run directory, later runs still leave the user's files alone
     execute("toy", _main, Cfg(), home)
@@ -83,7 +85,7 @@ def test_fresh_keeps_a_cells_folder_that_is_not_a_runs(tmp_path):
     folder = tmp_path / "data"
     (folder / "cells").mkdir(parents=True)
     (folder / "cells" / "microscopy.tif").write_text("years of work")
-    execute("toy", _main, Cfg(), folder, fresh=True)
+    execute("toy", _main, Cfg(), folder, fresh=True, force=True)
     assert (folder / "cells" / "microscopy.tif").read_text() == "years of work"
     # of a real run, --fresh does discard the stored cells
     run = tmp_path / "run"

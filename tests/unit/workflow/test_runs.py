@@ -91,7 +91,8 @@ def test_execute_writes_config_manifest_summary(tmp_path):
     assert summary == {"value": 8}
     files = sorted(p.name for p in run.path.iterdir() if not p.name.startswith("."))
     assert files == ["config.json", "manifest.json", "summary.json", "table.md"]
-    assert [p.name for p in run.path.iterdir() if p.name.startswith(".")] == [".lock"]
+    hidden = sorted(p.name for p in run.path.iterdir() if p.name.startswith("."))
+    assert hidden == [".goalbayes-files", ".lock"]  # the ledger of the files it wrote
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["experiment"] == "toy" and cfg["n"] == 4 and cfg["seed"] == 9
     man = json.loads((run / "manifest.json").read_text())
