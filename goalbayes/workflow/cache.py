@@ -9,9 +9,12 @@ engine misses the cache.
 
 Values are stored without pickle (:mod:`goalbayes.workflow.codec`: a JSON tree and raw
 arrays in one ``.npz`` read with ``allow_pickle=False``), so a file planted in the cache
-cannot run code. An entry that does not parse, does not decode or was stored for other
-fields is a miss (and is overwritten). Concurrent writers of one key are safe (temporary
-file + rename).
+cannot run code. Each entry carries a SHA-256 of its arrays and value tree, checked on
+every read, so altered numbers are never used. An entry that does not parse, does not
+decode, was stored for other fields, fails its hash, is not a regular file (a FIFO is never
+opened) or declares arrays larger than it holds is a miss (and is overwritten); a damaged
+one is reported by a warning. Concurrent writers of one key are safe (temporary file +
+rename).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import hashlib
 import json
 import os
 import types
+import warnings
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
@@ -40,7 +44,7 @@ __all__ = ["FORMAT", "Cache", "cached", "config_hash", "source_digest"]
 T = TypeVar("T")
 
 #: Format tag of a cache entry (a change of the storage layout misses old entries).
-FORMAT = "goalbayes-cache/2"
+FORMAT = "goalbayes-cache/3"
 _META = "__meta__"
 
 _SOURCE_DIGESTS: dict[str, str] = {}
@@ -93,6 +97,25 @@ def source_digest(*modules: types.ModuleType) -> str:
     return h.hexdigest()[:16]
 
 
+def _content_digest(tree: Any, arrays: Mapping[str, np.ndarray]) -> str:
+    """SHA-256 of a stored value: its JSON tree and every array's name, dtype, shape, bytes."""
+    h = hashlib.sha256(json.dumps(tree, sort_keys=True).encode("utf-8"))
+    for name in sorted(arrays):
+        arr = np.ascontiguousarray(arrays[name])
+        h.update(f"|{name}|{arr.dtype.str}|{arr.shape}|".encode())
+        h.update(arr.tobytes())
+    return h.hexdigest()
+
+
+def _damaged(path: Path, reason: str) -> tuple[bool, Any]:
+    warnings.warn(
+        f"cache entry {path} {reason}; recomputed (it will be overwritten)",
+        UserWarning,
+        stacklevel=4,
+    )
+    return False, None
+
+
 class Cache:
     """A directory of stored values, one sub-folder per namespace.
 
@@ -117,26 +140,46 @@ class Cache:
         """The entry file of ``fields`` in ``namespace``."""
         return self.root / namespace / f"{config_hash(fields)}.npz"
 
-    def get(self, namespace: str, fields: Mapping[str, Any]) -> tuple[bool, Any]:
+    def get(
+        self,
+        namespace: str,
+        fields: Mapping[str, Any],
+        check: Callable[[Any], Any] | None = None,
+    ) -> tuple[bool, Any]:
         """``(True, value)`` on a hit, ``(False, None)`` on a miss (including an entry
-        that does not parse, decode, or match ``fields``)."""
+        that does not parse, decode, match ``fields`` or its content hash, or that
+        ``check`` refuses; a damaged entry also warns).
+
+        Args:
+            namespace, fields: The key.
+            check: Optional ``check(value)`` raising ``ValueError``/``TypeError``/
+                ``KeyError`` for a value of the wrong shape, dtype or keys (a miss).
+        """
         p = self.path(namespace, fields)
+        if not p.exists() and not p.is_symlink():
+            return False, None
         try:
             arrays = read_npz(p)
-        except (OSError, ValueError):
-            return False, None
+        except (OSError, ValueError) as exc:
+            reason = " ".join(str(exc).replace(f"{p}: ", "").replace(str(p), "").split())
+            return _damaged(p, f"is unreadable ({reason[:160]})")
         meta_array = arrays.pop(_META, None)
         if meta_array is None or meta_array.dtype.kind != "U" or meta_array.ndim != 0:
-            return False, None
+            return _damaged(p, "has no metadata")
         try:
             meta = json.loads(str(meta_array[()]))
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-                return False, None
+                return False, None  # another version's entry: a plain miss
             if meta.get("fields") != json.loads(json.dumps(to_jsonable(dict(fields)))):
                 return False, None
-            return True, decode(meta.get("value"), arrays)
-        except (ValueError, RecursionError):
-            return False, None
+            if meta.get("digest") != _content_digest(meta.get("value"), arrays):
+                return _damaged(p, "does not match its content hash (altered?)")
+            value = decode(meta.get("value"), arrays)
+            if check is not None:
+                check(value)
+            return True, value
+        except (ValueError, TypeError, KeyError, IndexError, RecursionError) as exc:
+            return _damaged(p, f"does not hold a usable value ({type(exc).__name__})")
 
     def put(self, namespace: str, fields: Mapping[str, Any], value: Any) -> Path:
         """Store ``value`` (and, beside it, the fields as JSON for humans).
@@ -153,7 +196,12 @@ class Cache:
         tree, arrays = encode(value)
         if _META in arrays:  # pragma: no cover - the encoder names arrays a0, a1, ...
             raise CodecError(f"array name {_META} is reserved")
-        meta = {"format": FORMAT, "fields": to_jsonable(dict(fields)), "value": tree}
+        meta = {
+            "format": FORMAT,
+            "fields": to_jsonable(dict(fields)),
+            "value": tree,
+            "digest": _content_digest(tree, arrays),
+        }
         p = self.path(namespace, fields)
         payload = {**arrays, _META: np.array(json.dumps(meta, sort_keys=True))}
         atomic_write_bytes(p, npz_bytes(payload), fsync=False)
@@ -162,15 +210,19 @@ class Cache:
         return p
 
     def lookup(
-        self, namespace: str, fields: Mapping[str, Any], compute: Callable[[], T]
+        self,
+        namespace: str,
+        fields: Mapping[str, Any],
+        compute: Callable[[], T],
+        check: Callable[[Any], Any] | None = None,
     ) -> tuple[T, bool]:
         """``(value, hit)``: the stored value, or ``compute()`` stored for next time.
 
         Does not count (safe in a worker process); count with :meth:`record`. A value that
         cannot be stored (read-only or full cache, unsupported type) is returned all the
-        same.
+        same. ``check`` as in :meth:`get`.
         """
-        hit, value = self.get(namespace, fields)
+        hit, value = self.get(namespace, fields, check)
         if hit:
             return value, True
         value = compute()
@@ -191,10 +243,14 @@ class Cache:
             self.record(namespace, bool(hit))
 
     def get_or_compute(
-        self, namespace: str, fields: Mapping[str, Any], compute: Callable[[], T]
+        self,
+        namespace: str,
+        fields: Mapping[str, Any],
+        compute: Callable[[], T],
+        check: Callable[[Any], Any] | None = None,
     ) -> T:
         """:meth:`lookup`, counted."""
-        value, hit = self.lookup(namespace, fields, compute)
+        value, hit = self.lookup(namespace, fields, compute, check)
         self.record(namespace, hit)
         return value
 
@@ -207,9 +263,13 @@ class Cache:
 
 
 def cached(
-    cache: Cache | None, namespace: str, fields: Mapping[str, Any], compute: Callable[[], T]
+    cache: Cache | None,
+    namespace: str,
+    fields: Mapping[str, Any],
+    compute: Callable[[], T],
+    check: Callable[[Any], Any] | None = None,
 ) -> T:
     """``cache.get_or_compute(...)``, or just ``compute()`` when ``cache`` is None."""
     if cache is None:
         return compute()
-    return cache.get_or_compute(namespace, fields, compute)
+    return cache.get_or_compute(namespace, fields, compute, check)
