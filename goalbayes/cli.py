@@ -57,6 +57,8 @@ INFER_OPTIONS: dict[str, tuple[str, ...]] = {
 COMPARE_COLUMNS = ("elpd_loo", "elpd_diff", "weight", "se", "dse", "warning")
 
 _DEFAULT_CACHE = "runs/.cache"
+#: Longest error line printed.
+MAX_MESSAGE = 1000
 
 
 class CliError(Exception):
@@ -558,6 +560,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except (CliError, ConfigError, ValueError, ImportError) as exc:
         message = " ".join(str(exc).split()) or type(exc).__name__
+        if len(message) > MAX_MESSAGE:  # never echo a megabyte of the user's input back
+            message = message[: MAX_MESSAGE - 30] + f"... ({len(message):,} characters)"
         print(f"error: {message}", file=sys.stderr)
         return 2
     except Exception as exc:  # a bug, not bad input: one line, exit 1

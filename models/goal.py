@@ -27,6 +27,7 @@ Pure: no I/O; imports only the engine.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -74,6 +75,7 @@ from goalbayes.sim import (
     wrap_angle,
 )
 from goalbayes.sim import energy as pendulum_energy
+from goalbayes.sim.io import check_infer_arguments, outside_reach
 
 __all__ = [
     "DEFAULT_GOAL_MAX",
@@ -285,6 +287,10 @@ def infer_goal(
         ValueError: for an unknown engine, model or prior name, a bad prior or grid, a
             multi-trial or NaN demonstration, or non-positive sample/step counts.
     """
+    check_infer_arguments(
+        demonstration, engine=engine, grid=grid, num_samples=num_samples, svi_steps=svi_steps,
+        seed=seed, table_kwargs=table_kwargs, engines=ENGINES, body=body,
+    )  # fmt: skip
     check_choice("engine", engine, ENGINES, caller="infer_goal")
     if not callable(model):
         model = "dof" if model == "default" else model
@@ -335,6 +341,9 @@ def infer_goal(
         table = build_likelihood_table(
             demonstration, body=body, axes=axes, seed=seed, **table_kwargs
         )
+    kin = table.kinematic  # a demonstration no candidate resembles must say so (issue 26)
+    if (reach := outside_reach(kin.apex, kin.hit, kin.mu, kin.sd)) is not None:
+        warnings.warn(reach, UserWarning, stacklevel=2)
     if refine is None:
         refine = 1 if model == "dof" or engine != "grid" else KINEMATIC_REFINE
     refine = check_int("refine", refine, min=1, caller="infer_goal")

@@ -88,7 +88,7 @@ class GoalTableConfig(GoalGridConfig):
     :class:`~goalbayes.symbols.MethodConfig`, which the run's manifest records.
 
     Attributes:
-        num_trials: Simulated candidate actions per goal of the grid (>= 1); the shared
+        num_trials: Simulated candidate actions per goal of the grid (>= 2); the shared
             ``DEFAULT.num_actions``.
         candidate_duration: Seconds of each candidate action (> transient; the same
             transient is dropped as from the demonstration).
@@ -116,6 +116,8 @@ class GoalTableConfig(GoalGridConfig):
         for name in ("num_trials", "embedding_lags", "n_neighbors", "max_components"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.num_trials < 2:  # the dispersion across candidates needs two (issue 26)
+            raise ConfigError(f"num_trials must be >= 2, got {self.num_trials}")
         if self.candidate_duration <= self.transient:
             raise ConfigError("candidate_duration must exceed transient")
 

@@ -70,7 +70,10 @@ __all__ = [
     "MIN_SAMPLES",
     "SEGMENTS",
     "as_demonstration",
+    "check_infer_arguments",
     "check_plausible",
+    "check_trajectory",
+    "outside_reach",
     "load_series",
 ]
 
@@ -546,4 +549,207 @@ def as_demonstration(
         controller=EnergyController(0.0),
         dt=dt,
         meta={"source": "observed series", "goal_unknown": True},
+    )
+
+
+#: Largest ``num_samples`` of the sampling engines and ``svi_steps``: each sample is a
+#: likelihood evaluation over the table; 10**6 is minutes on one core, 10**9 days.
+MAX_ENGINE_SAMPLES = 1_000_000
+#: Largest seed (torch and NumPy take 64-bit signed seeds).
+MAX_SEED = 2**63 - 1
+#: Longest text shown back in a message.
+_SHOWN = 40
+
+
+def _text(value: object) -> str:
+    if isinstance(value, str) and len(value) > _SHOWN:
+        return f"a string of {len(value):,} characters starting {value[:20]!r}"
+    return _short(value, _SHOWN)
+
+
+def check_infer_arguments(
+    demonstration: object,
+    *,
+    engine: object = "grid",
+    grid: object = None,
+    num_samples: object = 2000,
+    svi_steps: object = 600,
+    seed: object = 0,
+    table_kwargs: dict | None = None,
+    engines: tuple[str, ...] = ("grid", "svi", "importance"),
+    body: object = None,
+) -> None:
+    """Refuse, with one line, arguments of ``infer_goal`` that would crash, hang or give a
+    confident wrong answer (issue 26); called first by :func:`goalbayes.models.goal.infer_goal`.
+
+    Checks: ``engine`` a known name (a long string is not echoed); ``seed`` an int in
+    ``[0, 2**63 - 1]``; ``num_samples`` and ``svi_steps`` ints in ``[1, 10**6]`` (the work
+    budget); a goal ``grid`` of finite values in ``[0, pi)`` (a goal of -1 is the same
+    energy goal as +1, and 5 is no angle of the pendulum) and a ``theta_min`` axis in
+    ``[0, pi)``; ``num_trials >= 2`` (the dispersion across mental simulations needs two);
+    and a :class:`Trajectory` demonstration whose arrays are real floating point of at
+    least 32 bits with finite, strictly increasing times in seconds, checked for
+    plausibility exactly like a file (:func:`check_plausible`). With another ``body``
+    than a :class:`Pendulum` (an arm), the grid is that body's and is not checked here.
+
+    Raises:
+        ValueError: one line naming the argument and what would work.
+    """
+    if not isinstance(engine, str) or engine not in engines:
+        raise ValueError(
+            f"infer_goal: engine must be one of {', '.join(engines)}; got {_text(engine)}"
+        )
+    for name, value, top in (
+        ("seed", seed, MAX_SEED),
+        ("num_samples", num_samples, MAX_ENGINE_SAMPLES),
+        ("svi_steps", svi_steps, MAX_ENGINE_SAMPLES),
+    ):
+        low = 0 if name == "seed" else 1
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"infer_goal: {name} must be an int, got {_text(value)}")
+        if not low <= int(value) <= top:
+            why = " (the work budget: each is a likelihood evaluation)" if name != "seed" else ""
+            raise ValueError(
+                f"infer_goal: {name} must be in [{low}, {top:,}]{why}, got {int(value):,}"
+            )
+    if body is None or isinstance(body, Pendulum):
+        _check_grid(grid)
+    trials = (table_kwargs or {}).get("num_trials")
+    if trials is not None and (
+        isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 2
+    ):
+        raise ValueError(
+            f"infer_goal: num_trials must be an int >= 2 (the dispersion across mental "
+            f"simulations needs two), got {_text(trials)}"
+        )
+    if isinstance(demonstration, Trajectory):
+        check_trajectory(demonstration)
+
+
+def _check_grid(grid: object) -> None:
+    if grid is None:
+        return
+    axes = dict(grid) if isinstance(grid, dict) else {"G": grid}
+    for name, values in axes.items():
+        if name not in ("G", "theta_min"):
+            continue
+        try:
+            arr = np.asarray(values, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"infer_goal: the grid of {name} must be numbers, got {_text(values)}"
+            ) from None
+        if arr.size == 0:
+            raise ValueError(f"infer_goal: the grid of {name} is empty")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"infer_goal: the grid of {name} holds NaN or infinite values")
+        if arr.min() < 0 or arr.max() >= math.pi:
+            raise ValueError(
+                f"infer_goal: the grid of {name} must lie in [0, pi) (rad; a goal of -1 is "
+                f"the same energy goal as +1), got {arr.min():.4g} to {arr.max():.4g}"
+            )
+
+
+def check_trajectory(traj: Trajectory, name: str = "demonstration") -> None:
+    """The checks :func:`load_series` makes of a file, for a :class:`Trajectory` passed in
+    directly: real float arrays of >= 32 bits, finite values, times in seconds strictly
+    increasing and uniform, and a series its body can have produced (every trial).
+
+    Raises:
+        ValueError: one line naming the problem.
+    """
+    for k in ("time", "theta"):
+        arr = getattr(traj, k)
+        dtype = arr.dtype
+        if getattr(dtype, "is_complex", False):
+            raise ValueError(f"{name}: {k} holds complex numbers; an angle series is real")
+        if not getattr(dtype, "is_floating_point", False):
+            raise ValueError(
+                f"{name}: {k} is stored as {dtype} (whole numbers); store angles (rad) and "
+                "times (s) as float64"
+            )
+        if dtype in (torch.float16, torch.bfloat16):
+            raise ValueError(
+                f"{name}: {k} is stored as {dtype} (about 3 significant digits), too coarse; "
+                "store it as float64"
+            )
+    time = traj.time.detach().cpu().numpy().astype(np.float64)
+    theta = traj.theta.detach().cpu().numpy().astype(np.float64).reshape(-1, time.size)
+    if not np.isfinite(time).all():
+        raise ValueError(f"{name}: time holds NaN or infinite values")
+    top = float(np.max(np.abs(time))) if time.size else 0.0
+    if top > 1e9:
+        raise ValueError(
+            f"{name}: times up to {top:.3g} s are not the seconds of a recording (time must "
+            "be in seconds)"
+        )
+    if not np.isfinite(theta).all():
+        raise ValueError(
+            f"{name}: theta holds {int((~np.isfinite(theta)).sum())} NaN or infinite value(s)"
+        )
+    if time.size < 3:
+        return
+    steps = np.diff(time)
+    if np.any(steps <= 0):
+        i = int(np.flatnonzero(steps <= 0)[0])
+        raise ValueError(f"{name}: time is not strictly increasing (at sample {i + 1})")
+    body = traj.body
+    if not isinstance(body, Pendulum) or body.batch_size is not None:
+        return
+    for row in theta:
+        check_plausible(time, row, body=body, name=name)
+
+
+#: A swing is beyond the candidates' reach when its turning point lies more than this many
+#: predictive standard deviations beyond the farthest candidate goal's mean turning point.
+REACH_SDS = 4.0
+
+
+def outside_reach(
+    apex: np.ndarray,
+    hit: np.ndarray,
+    candidate_mu: np.ndarray,
+    candidate_sd: np.ndarray,
+    *,
+    name: str = "demonstration",
+) -> str | None:
+    """A one-line warning when no candidate goal resembles the demonstration, else None.
+
+    The check compares turning points (the smallest distance from the top each swing
+    reaches, :mod:`goalbayes.models.kinematic`): the demonstration's against the
+    candidates' predictive ``mu(G) +- sd(G)`` on the goal grid. A swing is out of reach
+    when it did not hit the barrier and turned back more than :data:`REACH_SDS` predictive
+    SDs farther from the top than the candidate that swings least (e.g. a small sine about
+    the bottom, when every candidate pumps its energy up towards the top). When more than
+    half of the swings are out of reach, the posterior compares goals none of which
+    explains the data.
+
+    Args:
+        apex, hit: ``(n,)`` the demonstration's turning points (rad from the top) and
+            barrier hits.
+        candidate_mu, candidate_sd: ``(*grid,)`` the candidates' non-hit turning-point
+            location and predictive scale.
+        name: How the demonstration is named.
+
+    Returns:
+        The warning text, or None.
+    """
+    apex = np.asarray(apex, dtype=np.float64).reshape(-1)
+    hit = np.asarray(hit, dtype=bool).reshape(-1)
+    if apex.size == 0:
+        return None
+    mu = np.asarray(candidate_mu, dtype=np.float64).reshape(-1)
+    sd = np.asarray(candidate_sd, dtype=np.float64).reshape(-1)
+    ok = np.isfinite(mu) & np.isfinite(sd)
+    if not ok.any():
+        return None
+    reach = float(np.max(mu[ok] + REACH_SDS * sd[ok]))
+    beyond = (~hit) & (apex > reach)
+    if beyond.mean() <= 0.5:
+        return None
+    return (
+        f"{name} is outside the model's reach: {int(beyond.sum())} of {apex.size} swings turn "
+        f"back {np.median(apex[beyond]):.3g} rad from the top (median), beyond every candidate "
+        f"goal's turning points (at most {reach:.3g} rad, {REACH_SDS:g} SD); no candidate "
+        "resembles it, so the posterior over G does not describe its goal"
     )

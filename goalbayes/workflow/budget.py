@@ -44,6 +44,9 @@ MAX_SIMULATED_STEPS = 50_000_000_000
 MAX_COMPONENTS = 64
 #: Samples a mixture needs per component (3 parameters, ten samples each).
 SAMPLES_PER_COMPONENT = 30
+#: The coarsest step a memory hint suggests (s): beyond it a pendulum of the paper's time
+#: scale (0.3 s) cannot be integrated (:func:`goalbayes.sim.check_step_size`).
+MAX_HINT_DT = 0.05
 #: Bytes held per simulated step of one trial (angle, velocity, noise, clamp flag, copies).
 BYTES_PER_STEP = 40
 
@@ -172,11 +175,19 @@ def check_budget(config: Any, *, memory: int | None = None) -> Workload:
         )
     if work.peak_bytes > 0.8 * memory:
         dt = _num(config, "dt") or 0.0
-        fit = dt * work.peak_bytes / (0.8 * memory)
+        shrink = 0.8 * memory / work.peak_bytes
+        fit = dt / shrink
+        longest = max(
+            (d for d in (_num(config, n) for n in ("duration", "candidate_duration")) if d),
+            default=0.0,
+        )
+        hints = [f"durations of at most {longest * shrink:.3g} s"] if longest else []
+        if 0 < fit <= MAX_HINT_DT:  # a coarser step only where a pendulum can still be integrated
+            hints.insert(0, f"dt >= {fit:.3g} s")
         raise ConfigError(
             f"one simulation of {work.steps_per_trial:,} steps x {work.trials_per_cell} trials "
             f"needs about {_gib(work.peak_bytes)}, more than the {_gib(memory)} available; "
-            f"use dt >= {fit:.3g} or shorter durations"
+            f"use {' or '.join(hints) or 'a smaller config'}"
         )
     if work.simulated_steps > MAX_SIMULATED_STEPS:
         raise ConfigError(
@@ -190,14 +201,25 @@ def check_budget(config: Any, *, memory: int | None = None) -> Workload:
         if work.samples:
             limit = min(limit, max(1, work.samples // SAMPLES_PER_COMPONENT))
         if components > limit:
-            why = (
-                f"{work.samples:,} demonstration samples support at most {limit} "
-                f"({SAMPLES_PER_COMPONENT} per component)"
-                if limit < MAX_COMPONENTS
-                else f"the AIC search tries at most {MAX_COMPONENTS}"
-            )
+            if limit < MAX_COMPONENTS:
+                dt, duration = _num(config, "dt"), _num(config, "duration")
+                transient = _num(config, "transient") or 0.0
+                trials = int(_num(config, "num_trials") or 1)
+                per = f" x {trials} trials" if trials > 1 else ""
+                source = (
+                    f" ((duration - transient) / dt{per} = ({duration:g} - {transient:g}) / "
+                    f"{dt:g}{per})"
+                    if dt and duration is not None
+                    else ""
+                )
+                raise ConfigError(
+                    f"the demonstration has only {work.samples:,} samples{source}, enough for "
+                    f"at most {limit} mixture components ({SAMPLES_PER_COMPONENT} each) where "
+                    f"max_components = {int(components)}; use a finer dt or a longer duration "
+                    f"(or max_components <= {limit})"
+                )
             raise ConfigError(
-                f"max_components = {int(components)} is too large: {why}; "
-                f"use max_components <= {limit}"
+                f"max_components = {int(components)} is too large: the AIC search tries at "
+                f"most {MAX_COMPONENTS}; use max_components <= {limit}"
             )
     return work

@@ -52,6 +52,8 @@ __all__ = [
 MAX_GRID_POINTS = 1_000_000
 
 
+#: Longest string a config value may hold (a path is at most 4096 bytes on Linux).
+MAX_CONFIG_STRING = 4096
 #: Largest seed (torch and NumPy take 64-bit signed seeds).
 MAX_SEED = 2**63 - 1
 
@@ -416,6 +418,12 @@ def config_from_mapping(cls: type[ExperimentConfig], data: Mapping[str, Any]) ->
     """Build ``cls`` from a mapping; unknown keys, wrong types and bad values raise
     :class:`ConfigError` naming the key."""
     names = {f.name for f in dataclasses.fields(cls)}
+    for key, value in data.items():
+        if isinstance(value, str) and len(value) > MAX_CONFIG_STRING:
+            raise ConfigError(
+                f"{str(key)[:40]} is a string of {len(value):,} characters; a config value "
+                f"holds at most {MAX_CONFIG_STRING:,} (a name or a path)"
+            )
     unknown = sorted(set(data) - names)
     if unknown:
         raise ConfigError(
