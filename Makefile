@@ -24,11 +24,14 @@ $(VENV)/.stamp-dev: $(VENV)/.stamp-base
 demo: $(VENV)/.stamp-base
 	$(BIN)/goalbayes demo
 
+# Both cores (pytest-xdist); the smoke runs share one worker (tests/conftest.py).
+PYTEST_PARALLEL := -n auto --dist loadgroup
+
 test: $(VENV)/.stamp-dev
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(PYTEST_PARALLEL)
 
 test-slow: $(VENV)/.stamp-dev
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow $(PYTEST_PARALLEL)
 
 bench: $(VENV)/.stamp-dev
 	$(BIN)/python -m benchmarks

@@ -11,6 +11,10 @@ Every experiment's smoke run is computed at most once per session and shared:
 
 The run directories are shared: read them, never write into them (copy one with
 ``shutil.copytree`` to mutate it).
+
+Under pytest-xdist (``make test`` runs ``-n auto --dist loadgroup``) session fixtures are
+per worker, so every test that uses a smoke run is put in one ``xdist_group``: the smoke runs
+are still computed once, on one worker, while the other workers take the rest of the suite.
 """
 
 from __future__ import annotations
@@ -22,6 +26,16 @@ from typing import Any
 import pytest
 
 SmokeRun = Callable[[str], tuple[Any, dict]]
+
+#: Fixtures whose tests share one xdist worker (each smoke run is computed once per worker).
+SMOKE_FIXTURES = frozenset({"smoke_root", "smoke_run", "fig10_smoke", "paper_smoke"})
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Group the tests of the smoke runs on one xdist worker (no-op without xdist)."""
+    for item in items:
+        if SMOKE_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.xdist_group("smoke"))
 
 
 @pytest.fixture(scope="session")

@@ -38,7 +38,7 @@ def test_completion_smoke_summary(smoke_run):
         assert d["seed"] == 10000
         assert len(d["posterior"]) == len(grid) == len(d["mimic_mean"])
         assert math.isclose(sum(d["posterior"]), 1.0, rel_tol=1e-9)
-        assert 0.0 <= d["prob_infeasible"] <= 1.0
+        assert -1e-12 <= d["prob_infeasible"] <= 1.0 + 1e-12  # a sum of probabilities
     # The sign the smoke run shows (4 goals, 2 actions each, 10-s actions; measured
     # t = +5.1 and -2.4): goals beyond the wall score higher for the goal-failed
     # demonstration and lower for the goal-achieved one.

@@ -24,6 +24,17 @@ EXPERIMENT_DIR = Path(experiments.__file__).parent
 T_RECORD = {"t", "df", "p", "mean_below", "mean_above", "n_below", "n_above", "best_goal"}
 
 
+#: Tolerance for orderings of statistics computed by different code paths (a mean against
+#: a min, an expectation against a grid point, a sum of probabilities against 1): they
+#: differ in the last bits between CPUs, far below any change these tests look for.
+ORDER_TOL = 1e-12
+
+
+def ordered(*values: float, tol: float = ORDER_TOL) -> bool:
+    """Whether ``values`` are non-decreasing up to ``tol``."""
+    return all(a <= b + tol for a, b in zip(values, values[1:], strict=False))
+
+
 def finite(*values) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
@@ -108,7 +119,8 @@ def test_fig06_recognition(smoke_run):
     assert set(s["targets"]) >= {"pointwise_dimension_ge_90", "energy_ge_90", "all"}
     for c in ("goal_failed", "goal_achieved"):
         prof = s["dimension_profile"][c]
-        assert prof["min"] <= prof["below_horizontal"] <= prof["max"]
+        # a mean against the min and max of the same values (ORDER_TOL)
+        assert ordered(prof["min"], prof["below_horizontal"], prof["max"])
         assert s["dimension_models"][c]["n_components_mean"] >= 1
     assert s["samples_per_action"] == 1000 and "sensitivity" not in s
     for name in s["figures"] + s["tables"]:
@@ -198,8 +210,8 @@ def test_completion_seeds(smoke_run):
         lo, hi = rec["correct_sign_ci95"]
         assert 0.0 <= lo <= rec["correct_sign_rate"] <= hi <= 1.0
         t = rec["t"]
-        assert t["min"] <= t["q25"] <= t["median"] <= t["q75"] <= t["max"]
-        assert t["min"] <= t["median_ci95"][0] <= t["median_ci95"][1] <= t["max"]
+        assert ordered(t["min"], t["q25"], t["median"], t["q75"], t["max"])
+        assert ordered(t["min"], t["median_ci95"][0], t["median_ci95"][1], t["max"])
         assert sorted(rec["t_values"]) == sorted(r[f"t_{cond}"] for r in s["per_seed"])
     # the same pendulum prefers goals beyond the bound on these held-out seeds too
     assert s["conditions"]["same"]["correct_sign"] == 2
@@ -219,7 +231,7 @@ def test_fig13_irl(smoke_run):
     _, s = smoke_run("fig13_irl")
     top = s["argmax"]
     assert abs(top["angle"]) <= math.pi and top["reward"] == pytest.approx(s["reward_max"])
-    assert s["reward_min"] <= s["reward_at_origin"] <= s["reward_max"]
+    assert ordered(s["reward_min"], s["reward_at_origin"], s["reward_max"])
     goal = s["true_goal_tile"]
     assert goal["num_tiles"] == 64 * 64 and 1 <= goal["rank"] <= goal["num_tiles"]
     assert -1.0 <= s["frequency_reward_spearman"] <= 1.0
@@ -312,11 +324,11 @@ def test_goal_posterior(smoke_run):
     manifest = json.loads((run / "manifest.json").read_text())
     method = experiments.load("goal_posterior").Config().smoke().method()
     assert manifest["method"] == method.to_dict() and method.num_actions == 3
-    assert 0.0 <= s["p_goal_below_theta_min"] <= 1.0
+    assert ordered(0.0, s["p_goal_below_theta_min"], 1.0)
     assert sum(s["grid_posterior"]) == pytest.approx(1.0)
     assert len(s["grid_posterior"]) == len(s["grid"])
     lo, hi = s["hdi_94"]
-    assert s["grid"][0] <= lo <= s["posterior_mean"] <= hi <= s["grid"][-1]
+    assert ordered(s["grid"][0], lo, s["posterior_mean"], hi, s["grid"][-1])
     assert s["posterior_sd"] > 0 and finite(s["log_evidence"])
     assert s["n_observations"] >= 2 and s["n_symbols"] >= 1
     # the grid engine: P(G < theta_min) is the posterior mass on the goals below the bound
@@ -351,8 +363,8 @@ def test_goal_targets(smoke_run):
     _, s = smoke_run("goal_targets")
     for kind in ("goal_failed", "goal_achieved"):
         rec = s[kind]
-        assert all(0.0 <= p <= 1.0 for p in rec["p_below_grid"] + rec["p_below_grid_fine"])
-        assert 0.0 <= rec["fraction_met"] <= 1.0 and rec["min"] <= rec["mean"] <= rec["max"]
+        assert all(ordered(0.0, p, 1.0) for p in rec["p_below_grid"] + rec["p_below_grid_fine"])
+        assert 0.0 <= rec["fraction_met"] <= 1.0 and ordered(rec["min"], rec["mean"], rec["max"])
     # the goal-failed demonstration puts more mass below the bound than the goal-achieved
     assert s["goal_failed"]["mean"] > s["goal_achieved"]["mean"]
     assert all(r["tempering"] == 1.0 for r in s["rows"])  # the stated model
@@ -401,9 +413,9 @@ def test_model_comparison(smoke_run):
     assert {c["demonstration"] for c in s["cases"]} == {"goal_failed", "goal_achieved"}
     for case in s["cases"]:
         for name, rec in case["models"].items():
-            assert 0.0 <= rec["p_infeasible"] <= 1.0, name
+            assert ordered(0.0, rec["p_infeasible"], 1.0), name
             lo, hi = rec["hdi_90"]  # grid atoms: the mean may fall between them
-            assert 0.0 <= lo <= hi <= 0.9 and 0.0 <= rec["mean"] <= 0.9, name
+            assert ordered(0.0, lo, hi, 0.9) and ordered(0.0, rec["mean"], 0.9), name
             assert rec["sd"] >= 0.0, name
         # exact LOO on the sites two models share: the winner has elpd_diff 0
         for site, table in case["elpd"].items():

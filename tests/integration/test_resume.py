@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import selectors
 import shutil
 import signal
 import subprocess
@@ -28,16 +29,20 @@ from goalbayes.workflow.files import TEMP_SUFFIX
 
 TOY = Path(toy.__file__)
 N_CELLS = 24
-DELAY = "0.05"
+#: The run is stopped once this many cells are stored; the cells after them hold.
+HOLD_FROM = 6
+#: The longest a test waits for an event of the run (a bound, never a synchronisation).
+PATIENCE_S = 300.0
 
 
 def _start(out: Path, *extra: str) -> subprocess.Popen:
+    """The toy run in its own process group, its later cells held until it is stopped."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    cmd = [sys.executable, str(TOY), str(out), "--cells", str(N_CELLS), "--delay", DELAY]
+    cmd = [sys.executable, str(TOY), str(out), "--cells", str(N_CELLS)]
     return subprocess.Popen(
-        [*cmd, *extra],
+        [*cmd, "--hold-from", str(HOLD_FROM), *extra],
         env=env,
-        stdout=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         start_new_session=True,  # its own process group, as a shell gives a command
     )
@@ -47,16 +52,58 @@ def _cells(out: Path) -> list[Path]:
     return sorted((out / "cells" / "toy").glob("*.npz"))
 
 
-def _wait_for_cells(proc: subprocess.Popen, out: Path, n: int = 4) -> None:
-    deadline = time.monotonic() + 60
-    while len(_cells(out)) < n and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert proc.poll() is None, proc.stderr.read().decode()
+def _wait_for_stored_cells(proc: subprocess.Popen, workers: int = 1) -> None:
+    """Block until the run has announced :data:`HOLD_FROM` stored cells (its ``written``
+    lines) and ``workers`` cells holding (``holding`` lines: the workers wait inside them)."""
+    seen = {b"written": 0, b"holding": 0}
+    want = {b"written": HOLD_FROM, b"holding": workers}
+    fd, pending = proc.stdout.fileno(), b""  # raw reads: a buffered reader hides lines
+    with selectors.DefaultSelector() as sel:
+        sel.register(fd, selectors.EVENT_READ)
+        deadline = time.monotonic() + PATIENCE_S
+        while any(seen[k] < want[k] for k in want):
+            if not sel.select(max(deadline - time.monotonic(), 0.0)):
+                raise AssertionError(f"the run announced {seen} (waited for {want})")
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                raise AssertionError(f"the run ended early: {proc.stderr.read().decode()}")
+            *lines, pending = (pending + chunk).split(b"\n")
+            for line in lines:
+                word = line.split(b" ", 1)[0]
+                if word in seen:
+                    seen[word] += 1
 
 
-def _session_processes(sid: int) -> list[str]:
+def _session_processes(sid: int) -> list[int]:
+    """Live (not zombie) processes of the session ``sid``."""
     ps = subprocess.run(["ps", "-o", "pid=,stat=", "-s", str(sid)], capture_output=True, text=True)
-    return [line for line in ps.stdout.splitlines() if line.split()[1][0] not in "ZX"]
+    return [int(line.split()[0]) for line in ps.stdout.splitlines() if line.split()[1][0] not in "ZX"]
+
+
+def _wait_for_exit(pids: list[int]) -> list[int]:
+    """Block until every process in ``pids`` has exited (pidfd events); the ones still alive
+    after :data:`PATIENCE_S`."""
+    fds = {}
+    for pid in pids:
+        try:
+            fds[os.pidfd_open(pid)] = pid
+        except ProcessLookupError:  # already gone
+            pass
+    try:
+        with selectors.DefaultSelector() as sel:
+            for fd in fds:
+                sel.register(fd, selectors.EVENT_READ)
+            deadline = time.monotonic() + PATIENCE_S
+            while sel.get_map():
+                ready = sel.select(max(deadline - time.monotonic(), 0.0))
+                if not ready:
+                    break
+                for key, _ in ready:
+                    sel.unregister(key.fd)
+            return sorted(fds[fd] for fd in sel.get_map())
+    finally:
+        for fd in fds:
+            os.close(fd)
 
 
 def _results(out: Path) -> tuple[dict, np.ndarray]:
@@ -66,12 +113,15 @@ def _results(out: Path) -> tuple[dict, np.ndarray]:
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory) -> tuple[dict, np.ndarray]:
     out = tmp_path_factory.mktemp("toy") / "uninterrupted"
-    execute(toy.NAME, toy.main, toy.Config(cells=N_CELLS, delay=float(DELAY)), out)
+    execute(toy.NAME, toy.main, toy.Config(cells=N_CELLS), out)
     return _results(out)
 
 
-def _check_resume(out: Path, done_at_kill: int, uninterrupted) -> None:
-    assert 4 <= done_at_kill < N_CELLS, "the run was not stopped mid-grid"
+def _check_resume(out: Path, uninterrupted, at_least: int = 0) -> None:
+    """A stopped run: complete files only, no summary; started again (without holding) it
+    resumes its stored cells, computes the rest and equals the uninterrupted run."""
+    done_at_stop = len(_cells(out))
+    assert at_least <= done_at_stop < N_CELLS, "the run was not stopped mid-grid"
     assert not (out / "summary.json").exists()
     for p in out.rglob("*"):  # every file that survived under its final name is complete
         if p.is_file() and not p.name.startswith("."):
@@ -79,12 +129,11 @@ def _check_resume(out: Path, done_at_kill: int, uninterrupted) -> None:
                 assert np.load(p)["x"].shape == (3,)
             elif p.suffix == ".json":
                 json.loads(p.read_text())
-    rerun = subprocess.run([sys.executable, str(TOY), str(out), "--cells", str(N_CELLS),
-                            "--delay", DELAY], capture_output=True, text=True)  # fmt: skip
+    rerun = subprocess.run([sys.executable, str(TOY), str(out), "--cells", str(N_CELLS)],
+                           capture_output=True, text=True)  # fmt: skip
     assert rerun.returncode == 0, rerun.stderr
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["cells"]["resumed"] >= done_at_kill
-    assert manifest["cells"]["resumed"] + manifest["cells"]["computed"] == N_CELLS
+    assert manifest["cells"] == {"computed": N_CELLS - done_at_stop, "resumed": done_at_stop}
     assert not list(out.rglob(f".*{TEMP_SUFFIX}")), "a temporary file survived the restart"
     summary, x = _results(out)
     assert summary == uninterrupted[0]
@@ -94,12 +143,12 @@ def _check_resume(out: Path, done_at_kill: int, uninterrupted) -> None:
 def test_sigkill_then_resume_equals_uninterrupted_run(tmp_path, uninterrupted):
     out = tmp_path / "killed"
     proc = _start(out)
-    _wait_for_cells(proc, out)
+    _wait_for_stored_cells(proc)
     os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    _check_resume(out, len(_cells(out)), uninterrupted)
+    proc.communicate()
+    _check_resume(out, uninterrupted, at_least=HOLD_FROM)
     # running it once more recomputes nothing
-    execute(toy.NAME, toy.main, toy.Config(cells=N_CELLS, delay=float(DELAY)), out)
+    execute(toy.NAME, toy.main, toy.Config(cells=N_CELLS), out)
     assert json.loads((out / "manifest.json").read_text())["cells"]["computed"] == 0
 
 
@@ -107,27 +156,26 @@ def test_workers_exit_when_a_processes_run_is_sigkilled(tmp_path, uninterrupted)
     """Issue 15: the forkserver and workers of a SIGKILLed run never exited."""
     out = tmp_path / "killed"
     proc = _start(out, "--executor", "processes")
-    _wait_for_cells(proc, out)
-    assert len(_session_processes(proc.pid)) >= 3  # the run, the forkserver, workers
+    _wait_for_stored_cells(proc, workers=2)
+    others = [pid for pid in _session_processes(proc.pid) if pid != proc.pid]
+    assert len(others) >= 2  # the forkserver and the workers, held in their cells
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    deadline = time.monotonic() + 10
-    while _session_processes(proc.pid) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert _session_processes(proc.pid) == [], "processes of the killed run survived"
-    _check_resume(out, len(_cells(out)), uninterrupted)
+    assert _wait_for_exit(others) == [], "processes of the killed run survived"
+    proc.communicate()
+    _check_resume(out, uninterrupted, at_least=HOLD_FROM)
 
 
 def test_ctrl_c_of_a_processes_run_exits_130_and_resumes(tmp_path, uninterrupted):
     """Issue 15: Ctrl-C ended 3 of 8 runs with a segmentation fault (exit 139)."""
     out = tmp_path / "interrupted"
     proc = _start(out, "--executor", "processes")
-    _wait_for_cells(proc, out)
+    _wait_for_stored_cells(proc, workers=2)  # both workers are held inside their cells
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
-    _, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=PATIENCE_S)
     assert proc.returncode == 130, err.decode()
     assert b"Fatal Python error" not in err and b"Traceback" not in err
-    _check_resume(out, len(_cells(out)), uninterrupted)
+    _check_resume(out, uninterrupted, at_least=HOLD_FROM)
 
 
 def test_resume_refuses_a_different_config_unless_fresh(tmp_path):
