@@ -77,7 +77,8 @@ def _wait_for_stored_cells(proc: subprocess.Popen, workers: int = 1) -> None:
 def _session_processes(sid: int) -> list[int]:
     """Live (not zombie) processes of the session ``sid``."""
     ps = subprocess.run(["ps", "-o", "pid=,stat=", "-s", str(sid)], capture_output=True, text=True)
-    return [int(line.split()[0]) for line in ps.stdout.splitlines() if line.split()[1][0] not in "ZX"]
+    rows = [line.split() for line in ps.stdout.splitlines()]
+    return [int(pid) for pid, stat in rows if stat[0] not in "ZX"]
 
 
 def _wait_for_exit(pids: list[int]) -> list[int]:
