@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from goalbayes.experiments import fig10_completion
-from goalbayes.symbols.completion import completion_cells, counts_cell, demo_likelihood
+from goalbayes.studies.completion import completion_cells, counts_cell, demo_likelihood
 from goalbayes.workflow import RunDir, Timer
 from goalbayes.workflow.executors import DaskExecutor, ProcessExecutor, SerialExecutor
 

@@ -7,7 +7,7 @@ the held-out block, docs/seeds.md), written to ``notes/open_questions_report.md`
   method settings of the pointwise dimension: the shared :data:`goalbayes.symbols.DEFAULT`
   and recognition's own (K 3, lags 20), and the two crossings (K 20 / lags 20, K 3 /
   lags 5) that separate K from the lags. Seed ``s`` is replicate 0 of
-  :class:`~goalbayes.recognition_study.RecognitionConfig` with ``seed = s`` (sigma 0.3);
+  :class:`~goalbayes.studies.recognition.RecognitionConfig` with ``seed = s`` (sigma 0.3);
   the plain features do not depend on the method setting and are measured once.
 * ``profile`` (Figs. 7-8): every training action's pointwise dimension (its class's
   mixture, self-reference, as in Fig. 7) in bins of the angular distance to the bound
@@ -46,7 +46,8 @@ import numpy as np
 
 from goalbayes.dimension import local_dimension
 from goalbayes.recognition import FEATURES, per_class_accuracy
-from goalbayes.recognition_study import (
+from goalbayes.sim import wrap_angle
+from goalbayes.studies.recognition import (
     CLASSES,
     RecognitionConfig,
     classify,
@@ -54,7 +55,6 @@ from goalbayes.recognition_study import (
     replicate_features,
     simulate_actions,
 )
-from goalbayes.sim import wrap_angle
 from goalbayes.symbols import DEFAULT
 from goalbayes.workflow.seeds import child_seed
 

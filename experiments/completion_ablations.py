@@ -2,7 +2,7 @@
 
 Rows vary K (``n_neighbors``), the noise sigma, the embedding lags and the pseudocount
 around the base config; each row reruns Fig. 10's computation
-(:func:`goalbayes.symbols.completion.completion_study`) in every condition with
+(:func:`goalbayes.studies.completion.completion_study`) in every condition with
 ``num_actions`` actions per goal and reports the t statistic of the mimic direction
 (G < theta_min vs G >= theta_min) and the model direction's per-transition gap
 ``mean_below - mean_above`` (positive = correct sign).
@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-from goalbayes.symbols.completion import CompletionConfig, completion_study
+from goalbayes.studies.completion import CompletionConfig, completion_study
 from goalbayes.workflow import ConfigError, RunDir, script_main
 from goalbayes.workflow.files import write_table
 from goalbayes.workflow.timing import Timer

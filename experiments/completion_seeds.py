@@ -1,7 +1,7 @@
 """Fig. 10 over many held-out demonstration seeds: how often, and how strongly, it works.
 
 Fig. 10 reports one demonstration's t statistics. This experiment repeats Fig. 10's
-computation (:func:`goalbayes.symbols.completion.completion_study`) for the demonstration
+computation (:func:`goalbayes.studies.completion.completion_study`) for the demonstration
 seeds ``seed, seed + 1, ..., seed + num_seeds - 1`` (each its own demonstration, mixture
 and candidates) and reports, per imitator body, the rate of the correct sign (t > 0: goals
 beyond the bound preferred) with a 95% Wilson interval, and the distribution of t (median,
@@ -11,7 +11,7 @@ quartiles, a 95% bootstrap interval of the median). The default seeds are held o
 Targets (issue 14): the correct sign on at least 19 of 20 seeds in every condition; median
 t at least 30 for the same pendulum and at least 20 for mass 4 and length 2. The different
 bodies use the body-invariance measures by default (``body_invariance = "different"``,
-:class:`~goalbayes.symbols.completion.CompletionStudyConfig`); the held-out comparison with
+:class:`~goalbayes.studies.completion.CompletionStudyConfig`); the held-out comparison with
 ``"none"`` is in notes/body_invariance_report.md.
 """
 
@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from goalbayes.symbols.completion import CONDITIONS, CompletionStudyConfig, completion_study
+from goalbayes.studies.completion import CONDITIONS, CompletionStudyConfig, completion_study
 from goalbayes.workflow import ConfigError, RunDir, numpy_rng, script_main
 from goalbayes.workflow.files import write_table
 from goalbayes.workflow.timing import Timer
@@ -42,7 +42,7 @@ TARGET_CORRECT = 0.95
 class Config(CompletionStudyConfig):
     """Fig. 10's settings, repeated over demonstration seeds.
 
-    ``body_invariance`` (:class:`~goalbayes.symbols.completion.CompletionStudyConfig`)
+    ``body_invariance`` (:class:`~goalbayes.studies.completion.CompletionStudyConfig`)
     chooses the imitators' method; ``goalbayes run completion_seeds --config
     experiments/configs/completion_seeds_without_invariance.toml`` runs the one before
     issue 14 for every body.

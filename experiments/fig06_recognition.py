@@ -8,7 +8,7 @@ with the first 10 s dropped (5000 samples). For each feature of
 action (Gaussian mixture with AIC for the six plain features, the Weibull-gamma mixture
 with AIC on the delay-embedded positions for the pointwise dimension, the test point's
 neighbours searched in the class's training set) and every test point goes to the class
-of larger density (the study's pieces: :mod:`goalbayes.recognition_study`). Reported: the
+of larger density (the study's pieces: :mod:`goalbayes.studies.recognition`). Reported: the
 balanced accuracy per feature, mean and sd over replicates (Fig. 6), the y-position /
 energy plane coloured by the neighbourhood-averaged pointwise dimension (Fig. 7) and that
 dimension against y (Fig. 8).
@@ -36,7 +36,7 @@ from goalbayes.recognition import (
     summarize,
     window_accuracy,
 )
-from goalbayes.recognition_study import (
+from goalbayes.studies.recognition import (
     CLASSES,
     METHOD_KEYS,
     RecognitionConfig,
@@ -71,7 +71,7 @@ LABELS = {
 
 @dataclasses.dataclass(frozen=True)
 class Config(RecognitionConfig):
-    """Simulation I settings; see :class:`~goalbayes.recognition_study.RecognitionConfig`.
+    """Simulation I settings; see :class:`~goalbayes.studies.recognition.RecognitionConfig`.
 
     Attributes:
         windows: Window lengths (s) of whole-action classification; a window longer

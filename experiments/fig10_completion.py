@@ -8,7 +8,7 @@ likelihood (mimic direction, normalised per transition; paper eq. 4.4). Per cond
 two-sample t-test compares G < theta_min with G >= theta_min. The model direction (the
 demonstration scored under each goal's pooled Markov chain, docs/science.md §4.3) is
 reported beside it. The computation is
-:func:`goalbayes.symbols.completion.completion_study`.
+:func:`goalbayes.studies.completion.completion_study`.
 
 Candidates are independent across goals by default (``common_random_numbers = false``),
 so the t-test's independence assumption holds.
@@ -27,7 +27,7 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
-from goalbayes.symbols.completion import (
+from goalbayes.studies.completion import (
     CONDITIONS,
     CompletionStudyConfig,
     completion_study,
@@ -49,7 +49,7 @@ LABELS = {k: f"{k}: (m, l) = ({m:g}, {length:g})" for k, (m, length) in CONDITIO
 
 @dataclasses.dataclass(frozen=True)
 class Config(CompletionStudyConfig):
-    """Fig. 10 settings; see :class:`~goalbayes.symbols.completion.CompletionStudyConfig`
+    """Fig. 10 settings; see :class:`~goalbayes.studies.completion.CompletionStudyConfig`
     (``body_invariance`` switches the imitators to the body-invariance measures)."""
 
 

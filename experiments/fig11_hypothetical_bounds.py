@@ -18,7 +18,7 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
-from goalbayes.symbols.completion import (
+from goalbayes.studies.completion import (
     CompletionConfig,
     add_cell_times,
     candidate_cells,

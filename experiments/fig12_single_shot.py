@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from goalbayes.symbols.completion import (
+from goalbayes.studies.completion import (
     CONDITIONS,
     CompletionConfig,
     add_cell_times,

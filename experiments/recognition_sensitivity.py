@@ -2,7 +2,7 @@
 
 A tuning study (seeds 1000-9999, docs/seeds.md). Two parts; with the same ``seed`` both
 use the first ``replicates`` replicates of ``fig06_recognition`` (common random numbers,
-see :mod:`goalbayes.recognition_study`):
+see :mod:`goalbayes.studies.recognition`):
 
 1. a grid over the torque noise sigma (``noise_values``) and the number of neighbours K
    (``neighbors_values``): the pointwise dimension's balanced accuracy per cell, and every
@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 
 from goalbayes.recognition import FEATURES, per_class_accuracy, summarize
-from goalbayes.recognition_study import (
+from goalbayes.sim import Trajectory
+from goalbayes.studies.recognition import (
     METHOD_KEYS,
     RecognitionConfig,
     check_method,
@@ -35,7 +36,6 @@ from goalbayes.recognition_study import (
     replicate_features,
     simulate_actions,
 )
-from goalbayes.sim import Trajectory
 from goalbayes.workflow import ConfigError, RunDir, script_main
 from goalbayes.workflow.files import write_table
 
@@ -90,7 +90,7 @@ def _variant(value: Any) -> Any:
 
 @dataclasses.dataclass(frozen=True)
 class Config(RecognitionConfig):
-    """Sensitivity settings on top of :class:`~goalbayes.recognition_study.RecognitionConfig`.
+    """Sensitivity settings on top of :class:`~goalbayes.studies.recognition.RecognitionConfig`.
 
     Attributes:
         replicates: Replicates per cell (the first ones of ``fig06_recognition``).

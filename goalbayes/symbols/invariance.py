@@ -14,7 +14,7 @@ instead of the goals (measured in ``notes/body_invariance_report.md``; docs/scie
   (:func:`noise_factor`) is the torque noise that makes its body as noisy, in angle, as
   the demonstrator's (the estimate never uses the demonstrator's mass; which imitators
   apply the measures is decided by the study's condition labels, see
-  :class:`~goalbayes.symbols.completion.CompletionStudyConfig`);
+  :class:`~goalbayes.studies.completion.CompletionStudyConfig`);
 * **time**: a pendulum of length ``l`` swings ``sqrt(l / l_demo)`` times slower; the
   imitator samples its actions every ``dt sqrt(l / l_demo)`` (:func:`natural_step`,
   :func:`natural_time`, a cubic spline), so that both movements have the same number

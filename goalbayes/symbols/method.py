@@ -33,7 +33,7 @@ this setting is in notes/dimension_report.md ("Shared configuration" section, se
   recognition bar: balanced accuracy of the pointwise dimension 57.3 +- 2.1 % on the
   held-out seeds 11000-11019 (59.5 % on development seeds 0-4) against 94.9 +- 2.1 % at
   K 3 / lags 20 (energy 93.9 %); either override alone stays near 75 %
-  (:data:`goalbayes.recognition_study.METHOD`, notes/recognition_report.md).
+  (:data:`goalbayes.studies.recognition.METHOD`, notes/recognition_report.md).
 * ``sbc_goal``: 6 candidates per goal instead of 20, for cost only (200 replicates, each
   with its own candidates); the symbol settings are the shared ones.
 * ``completion_ablations``: 6 candidates per goal instead of 20, for cost only (a tuning
@@ -187,7 +187,7 @@ EXCEPTIONS: dict[str, MethodException] = {
         "Fig. 6 keeps the paper's 20 lags and K 3: at the shared setting the pointwise "
         "dimension's balanced accuracy is 57.3 +- 2.1 % on held-out seeds 11000-11019, at "
         "K 3 / lags 20 94.9 +- 2.1 % (energy 93.9 %); either override alone stays near 75 % "
-        "(goalbayes.recognition_study.METHOD, notes/recognition_report.md).",
+        "(goalbayes.studies.recognition.METHOD, notes/recognition_report.md).",
     ),
     "completion_ablations": MethodException(
         DEFAULT.replace(num_actions=6),

@@ -142,7 +142,7 @@ def test_default_setting_meets_the_paper_bar_on_two_replicates():
 
 
 def test_method_is_the_shared_configuration_with_k_and_lags_overridden():
-    from goalbayes.recognition_study import METHOD, RecognitionConfig
+    from goalbayes.studies.recognition import METHOD, RecognitionConfig
     from goalbayes.symbols import DEFAULT, MethodConfig
     from goalbayes.workflow.rundir import method_record
 

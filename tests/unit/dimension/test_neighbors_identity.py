@@ -59,7 +59,7 @@ def fig10_candidates(smoke: bool, goal_indices=None):
     Returns ``(config, [(N, 2 lags) arrays])``.
     """
     from goalbayes.experiments import fig10_completion
-    from goalbayes.symbols.completion import completion_cells
+    from goalbayes.studies.completion import completion_cells
 
     config = fig10_completion.Config()
     config = config.smoke() if smoke else config

@@ -30,7 +30,7 @@ def test_exceptions_name_their_differences_and_reasons():
         "n_neighbors": (20, 3),
     }
     assert EXCEPTIONS["sbc_goal"].differences() == {"num_actions": (20, 6)}
-    from goalbayes.recognition_study import METHOD  # the record is what recognition runs
+    from goalbayes.studies.recognition import METHOD  # the record is what recognition runs
 
     assert EXCEPTIONS["recognition"].method == METHOD
     assert all(len(e.reason) > 40 and e.differences() for e in EXCEPTIONS.values())

@@ -1,7 +1,7 @@
 """The completion experiments' settings: the imitator bodies, :class:`CompletionConfig` and
 :class:`CompletionStudyConfig` (with the body-invariance option of Fig. 10's study).
 
-See :mod:`goalbayes.symbols.completion` (docs/science.md §3-4) and
+See :mod:`goalbayes.studies.completion` (docs/science.md §3-4) and
 :mod:`goalbayes.symbols.invariance` (notes/body_invariance_report.md).
 """
 
@@ -152,7 +152,7 @@ class CompletionStudyConfig(CompletionConfig):
     actions in natural time (``"time"``: every ``dt sqrt(l / l_demo)``), and symbolises
     with an alphabet fitted on the demonstration's and its candidates' K-NN distance rows
     together (``"alphabet"``). With ``body_invariance = "none"`` the study is exactly
-    :func:`~goalbayes.symbols.completion.completion_study` of :class:`CompletionConfig`;
+    :func:`~goalbayes.studies.completion.completion_study` of :class:`CompletionConfig`;
     the default ``"different"`` leaves the same-body imitator exactly as with ``"none"``.
 
     Attributes:

@@ -22,7 +22,7 @@ import goalbayes.symbols
 from goalbayes import features as _features
 from goalbayes.features import delay_embed
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
-from goalbayes.symbols.completion.config import CompletionConfig
+from goalbayes.studies.completion.config import CompletionConfig
 from goalbayes.symbols.invariance import natural_time
 from goalbayes.symbols.likelihood import DoFLikelihood, as_movements, single_swings
 from goalbayes.symbols.transitions import transition_counts
@@ -66,7 +66,7 @@ def _body_fields(body: Pendulum) -> dict[str, float]:
 @dataclasses.dataclass(frozen=True)
 class ImitatorPlan:
     """How one imitator body simulates its candidates under the body-invariance measures
-    (:func:`goalbayes.symbols.completion.imitator_plan`; :mod:`goalbayes.symbols.invariance`).
+    (:func:`goalbayes.studies.completion.imitator_plan`; :mod:`goalbayes.symbols.invariance`).
 
     Attributes:
         body: The imitator's pendulum, its ``noise_std`` matched when ``"noise"`` applies.

@@ -1,6 +1,6 @@
 """The completion study: the demonstration's likelihood, both directions, the t-test.
 
-See :mod:`goalbayes.symbols.completion` (docs/science.md §4.2-4.3).
+See :mod:`goalbayes.studies.completion` (docs/science.md §4.2-4.3).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from goalbayes.symbols.completion.bodies import imitator_plan, pooled_demo_likelihood
-from goalbayes.symbols.completion.cells import (
+from goalbayes.studies.completion.bodies import imitator_plan, pooled_demo_likelihood
+from goalbayes.studies.completion.cells import (
     ImitatorPlan,
     _body_fields,
     _scoring_code,
@@ -24,7 +24,7 @@ from goalbayes.symbols.completion.cells import (
     counts_cell,
     stack_counts,
 )
-from goalbayes.symbols.completion.config import CompletionConfig, CompletionStudyConfig
+from goalbayes.studies.completion.config import CompletionConfig, CompletionStudyConfig
 from goalbayes.symbols.likelihood import DoFLikelihood, single_swings
 from goalbayes.workflow.cache import Cache, cached, source_digest
 from goalbayes.workflow.seeds import child_seed

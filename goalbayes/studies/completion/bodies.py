@@ -1,7 +1,7 @@
 """Completion by a different body: the imitator's plan and its pooled alphabet.
 
 The body-invariance measures of :mod:`goalbayes.symbols.invariance` as Fig. 10's study uses
-them (:class:`~goalbayes.symbols.completion.config.CompletionStudyConfig`;
+them (:class:`~goalbayes.studies.completion.config.CompletionStudyConfig`;
 notes/body_invariance_report.md):
 
 * :func:`imitator_plan`: from the demonstration it observes, the imitator of one condition
@@ -26,13 +26,13 @@ import numpy as np
 
 from goalbayes.features import delay_embed
 from goalbayes.sim import Trajectory
-from goalbayes.symbols.completion.cells import (
+from goalbayes.studies.completion.cells import (
     CandidateCell,
     ImitatorPlan,
     _scoring_code,
     cell_candidates,
 )
-from goalbayes.symbols.completion.config import CompletionStudyConfig
+from goalbayes.studies.completion.config import CompletionStudyConfig
 from goalbayes.symbols.invariance import (
     angles_from_positions,
     calibration_trajectory,

@@ -21,15 +21,15 @@ completion.
 :class:`CompletionStudyConfig` adds the body-invariance option of Fig. 10's study (the
 imitator's noise matched to the demonstration, its actions sampled in natural time, an
 alphabet pooled over demonstration and candidates; :mod:`goalbayes.symbols.invariance`,
-:mod:`~goalbayes.symbols.completion.bodies`, notes/body_invariance_report.md).
+:mod:`~goalbayes.studies.completion.bodies`, notes/body_invariance_report.md).
 """
 
-from goalbayes.symbols.completion.bodies import (
+from goalbayes.studies.completion.bodies import (
     imitator_plan,
     observed_length,
     pooled_demo_likelihood,
 )
-from goalbayes.symbols.completion.cells import (
+from goalbayes.studies.completion.cells import (
     CandidateCell,
     ImitatorPlan,
     add_cell_times,
@@ -42,14 +42,14 @@ from goalbayes.symbols.completion.cells import (
     single_shot_cell,
     stack_counts,
 )
-from goalbayes.symbols.completion.config import (
+from goalbayes.studies.completion.config import (
     BODY_INVARIANCE,
     CONDITIONS,
     INVARIANCE_MEASURES,
     CompletionConfig,
     CompletionStudyConfig,
 )
-from goalbayes.symbols.completion.study import (
+from goalbayes.studies.completion.study import (
     completion_study,
     curves_from_counts,
     demo_likelihood,

@@ -1,4 +1,4 @@
-"""goalbayes.symbols.completion: cells, shared symbolisation, the t-test."""
+"""goalbayes.studies.completion: cells, shared symbolisation, the t-test."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from goalbayes.symbols.completion import (
+from goalbayes.studies.completion import (
     CompletionConfig,
     CompletionStudyConfig,
     candidate_cells,
