@@ -40,12 +40,14 @@ from __future__ import annotations
 import dataclasses
 import sys
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 import torch
 from scipy import stats
 
+from goalbayes._validation import interval, one_of
 from goalbayes.irl import maxent_irl
 from goalbayes.irl.arm_mdp import HAND_MODELS, HandTiles, hand_mdp, hand_states
 from goalbayes.models.goal import infer_goal
@@ -106,6 +108,31 @@ class Config(ArmDemonstrationConfig):
         irl_l2: Gaussian-prior precision of the IRL reward.
     """
 
+    _parameter_constraints = {
+        "num_demos": interval(Integral, 1, None, closed="left"),
+        "num_actions": interval(Integral, 1, None, closed="left"),
+        "lags": interval(Integral, 1, None, closed="left"),
+        "n_neighbors": interval(Integral, 1, None, closed="left"),
+        "max_components": interval(Integral, 1, None, closed="left"),
+        "observe": one_of("hand_elbow", "hand"),
+        "goal_bandwidth": interval(Real, 0, None, closed="left"),
+        "irl_demos": interval(Integral, 0, None, closed="left"),
+        "irl_model": one_of(*HAND_MODELS),
+        "irl_tile": interval(Real, 0, 0.05, closed="right"),
+        "irl_beyond": interval(Integral, 0, None, closed="left"),
+        "irl_horizon": interval(Integral, 8, None, closed="left"),
+        "irl_l2": interval(Real, 0, None, closed="left"),
+    }
+    SMOKE = {
+        "num_demos": 1,
+        "duration": 12.0,
+        "transient": 2.0,
+        "goals": (0.34, 0.46, 4),
+        "num_actions": 2,
+        "irl_tile": 0.025,
+        "irl_horizon": 50,
+    }
+
     num_demos: int = 1  # reproduce-sized; the validation runs 20 (notes/arm_report.md)
     goals: tuple[float, float, int] = (0.30, 0.52, 12)
     num_actions: int = DEFAULT.num_actions
@@ -124,36 +151,13 @@ class Config(ArmDemonstrationConfig):
 
     def validate(self) -> None:
         super().validate()
-        for name in ("num_demos", "num_actions", "lags", "n_neighbors", "max_components"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.observe not in ("hand_elbow", "hand"):
-            raise ConfigError(f"observe must be 'hand_elbow' or 'hand', got {self.observe!r}")
-        if self.goal_bandwidth < 0:
-            raise ConfigError(f"goal_bandwidth must be >= 0, got {self.goal_bandwidth}")
-        if self.irl_demos < 0 or self.irl_demos > self.num_demos:
-            raise ConfigError(f"irl_demos must be in [0, num_demos], got {self.irl_demos}")
-        if not (0 < self.irl_tile <= 0.05 and self.irl_horizon >= 8 and self.irl_l2 >= 0):
-            raise ConfigError("irl_tile must be in (0, 0.05], irl_horizon >= 8, irl_l2 >= 0")
-        if self.irl_model not in HAND_MODELS or self.irl_beyond < 0:
+        if self.irl_demos > self.num_demos:
             raise ConfigError(
-                f"irl_model must be one of {', '.join(HAND_MODELS)} and irl_beyond >= 0"
+                f"irl_demos must be in [0, num_demos = {self.num_demos}], got {self.irl_demos}"
             )
         start, stop, num = self.goals
         if not (0 < start < self.wall_x < stop and num >= 3):
             raise ConfigError(f"goals must straddle the wall with >= 3 points, got {self.goals}")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            num_demos=1,
-            duration=12.0,
-            transient=2.0,
-            goals=(0.34, 0.46, 4),
-            num_actions=2,
-            irl_tile=0.025,
-            irl_horizon=50,
-        )
 
     def method(self) -> MethodConfig:
         """The DoF method settings of the run (recorded in the summary)."""

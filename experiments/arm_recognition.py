@@ -29,10 +29,12 @@ from __future__ import annotations
 import dataclasses
 import sys
 from collections.abc import Mapping
+from numbers import Integral
 from typing import Any
 
 import numpy as np
 
+from goalbayes._validation import interval
 from goalbayes.features import delay_embed
 from goalbayes.recognition import (
     dimension_classifier,
@@ -44,7 +46,6 @@ from goalbayes.sim.arm import ReachController, TwoLinkArm, simulate_arm
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow import (
     ArmDemonstrationConfig,
-    ConfigError,
     RunDir,
     Timer,
     child_seed,
@@ -83,21 +84,18 @@ class Config(ArmDemonstrationConfig):
         max_components: Largest number of mixture components tried by AIC.
     """
 
+    _parameter_constraints = {
+        "replicates": interval(Integral, 1, None, closed="left"),
+        "lags": interval(Integral, 1, None, closed="left"),
+        "n_neighbors": interval(Integral, 1, None, closed="left"),
+        "max_components": interval(Integral, 1, None, closed="left"),
+    }
+    SMOKE = {"duration": 12.0, "transient": 2.0, "replicates": 1, "lags": 5, "max_components": 3}
+
     replicates: int = 2  # reproduce-sized (notes/arm_report.md)
     lags: int = DEFAULT.embedding_lags
     n_neighbors: int = DEFAULT.n_neighbors
     max_components: int = DEFAULT.max_components
-
-    def validate(self) -> None:
-        super().validate()
-        for name in ("replicates", "lags", "n_neighbors", "max_components"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self, duration=12.0, transient=2.0, replicates=1, lags=5, max_components=3
-        )
 
     def method(self) -> MethodConfig:
         """The pointwise dimension's method settings (recorded in the manifest); no

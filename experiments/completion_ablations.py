@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from numbers import Integral, Real
 
+from goalbayes._validation import each, interval
 from goalbayes.studies.completion import CompletionConfig, completion_study
-from goalbayes.workflow import ConfigError, RunDir, script_main
+from goalbayes.workflow import RunDir, script_main
 from goalbayes.workflow.files import write_table
 from goalbayes.workflow.timing import Timer
 
@@ -26,33 +28,26 @@ DESCRIPTION = "Ablation table of Fig. 10: K, noise, lags, pseudocount, direction
 class Config(CompletionConfig):
     """Base settings plus the values tried for each ablated setting."""
 
+    _parameter_constraints = {
+        "n_neighbors_values": each(interval(Integral, 1, None, closed="left"), allow_empty=True),
+        "noise_std_values": each(interval(Real, 0, None, closed="neither"), allow_empty=True),
+        "embedding_lags_values": each(interval(Integral, 1, None, closed="left"), allow_empty=True),
+        "pseudocount_values": each(interval(Real, 0, None, closed="neither"), allow_empty=True),
+    }
+    SMOKE = {
+        "n_neighbors_values": (5,),
+        "noise_std_values": (),
+        "embedding_lags_values": (5,),
+        "pseudocount_values": (2.0,),
+        "conditions": ("same",),
+    }
+
     num_actions: int = 6
     n_neighbors_values: tuple[int, ...] = (5, 10, 20)
     noise_std_values: tuple[float, ...] = (0.3, 1.0, 3.0)
     embedding_lags_values: tuple[int, ...] = (5, 10, 20)
     pseudocount_values: tuple[float, ...] = (0.01, 0.5, 2.0)
     seed: int = 1000  # a tuning study (docs/seeds.md)
-
-    def validate(self) -> None:
-        super().validate()
-        for name in (
-            "n_neighbors_values",
-            "noise_std_values",
-            "embedding_lags_values",
-            "pseudocount_values",
-        ):
-            if any(v <= 0 for v in getattr(self, name)):
-                raise ConfigError(f"{name} must be positive")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            super().smoke(),
-            n_neighbors_values=(5,),
-            noise_std_values=(),
-            embedding_lags_values=(5,),
-            pseudocount_values=(2.0,),
-            conditions=("same",),
-        )
 
 
 def _base(config: Config) -> CompletionConfig:

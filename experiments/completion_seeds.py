@@ -21,12 +21,14 @@ import dataclasses
 import math
 import sys
 from collections.abc import Mapping, Sequence
+from numbers import Integral
 from typing import Any
 
 import numpy as np
 
+from goalbayes._validation import interval
 from goalbayes.studies.completion import CONDITIONS, CompletionStudyConfig, completion_study
-from goalbayes.workflow import ConfigError, RunDir, numpy_rng, script_main
+from goalbayes.workflow import RunDir, numpy_rng, script_main
 from goalbayes.workflow.files import write_table
 from goalbayes.workflow.timing import Timer
 
@@ -53,19 +55,15 @@ class Config(CompletionStudyConfig):
         bootstrap: Bootstrap resamples of the median t.
     """
 
+    _parameter_constraints = {
+        "num_seeds": interval(Integral, 1, None, closed="left"),
+        "bootstrap": interval(Integral, 1, None, closed="left"),
+    }
+    SMOKE = {"num_seeds": 2, "bootstrap": 200, "conditions": ("same",)}
+
     seed: int = 10000
     num_seeds: int = 20
     bootstrap: int = 2000
-
-    def validate(self) -> None:
-        super().validate()
-        if self.num_seeds < 1 or self.bootstrap < 1:
-            raise ConfigError("num_seeds and bootstrap must be >= 1")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            super().smoke(), num_seeds=2, bootstrap=200, conditions=("same",)
-        )
 
     def seeds(self) -> list[int]:
         """The demonstration seeds."""

@@ -13,12 +13,15 @@ import dataclasses
 import math
 import sys
 from collections.abc import Callable, Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 
+from goalbayes._backends import REFERENCE_BACKEND
+from goalbayes._validation import interval
 from goalbayes.sim import degree_of_optimality
-from goalbayes.workflow import ConfigError, DemonstrationConfig, RunDir, report, script_main
+from goalbayes.workflow import DemonstrationConfig, RunDir, report, script_main
 
 NAME = "fig04_demonstrations"
 DESCRIPTION = "Fig. 4: angle and energy of goal-failed vs goal-achieved demonstrations"
@@ -36,24 +39,17 @@ class Config(DemonstrationConfig):
         plot_seconds: Seconds of each trial shown.
     """
 
-    backend: str = "eager"
+    _parameter_constraints = {
+        "theta_min": interval(Real, 0, math.pi, closed="neither"),
+        "num_trials": interval(Integral, 1, None, closed="left"),
+        "plot_seconds": interval(Real, 0, None, closed="neither"),
+    }
+    SMOKE = {"duration": 15.0, "transient": 5.0, "num_trials": 2, "plot_seconds": 5.0}
+
+    backend: str = REFERENCE_BACKEND
     num_trials: int = 5
     plot_seconds: float = 10.0
     seed: int = 10000  # held out (docs/seeds.md)
-
-    def validate(self) -> None:
-        super().validate()
-        if not 0.0 < self.theta_min < math.pi:
-            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
-        if self.num_trials < 1:
-            raise ConfigError(f"num_trials must be >= 1, got {self.num_trials}")
-        if self.plot_seconds <= 0:
-            raise ConfigError(f"plot_seconds must be > 0, got {self.plot_seconds}")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self, duration=15.0, transient=5.0, num_trials=2, plot_seconds=5.0
-        )
 
 
 def _mark_bounds(line: Callable[..., Any], theta_min: float) -> None:

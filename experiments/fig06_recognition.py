@@ -26,10 +26,12 @@ import math
 import sys
 import time
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 
+from goalbayes._validation import each, interval
 from goalbayes.recognition import (
     FEATURES,
     per_class_accuracy,
@@ -79,30 +81,28 @@ class Config(RecognitionConfig):
         neighborhood: Neighbours averaged over in the y-energy plane (Figs. 7-8).
     """
 
+    _parameter_constraints = {
+        "windows": each(interval(Real, 0, None, closed="neither")),
+        "neighborhood": interval(Integral, 1, None, closed="left"),
+    }
+    SMOKE = {
+        "duration": 15.0,
+        "transient": 5.0,
+        "replicates": 2,
+        "lags": 10,
+        "max_components": 3,
+        "spectrum_window": 2.0,
+        "windows": (0.1, 1.0, 10.0),
+        "neighborhood": 20,
+    }
+
     windows: tuple[float, ...] = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
     neighborhood: int = 100
 
     def validate(self) -> None:
         super().validate()
-        if self.neighborhood < 1:
-            raise ConfigError(f"neighborhood must be >= 1, got {self.neighborhood}")
-        if not self.windows or any(not (math.isfinite(v) and v > 0) for v in self.windows):
-            raise ConfigError(f"windows must be positive lengths in s, got {self.windows}")
         if any(int(round(v / self.dt)) < 1 for v in self.windows):
             raise ConfigError(f"every window must be at least one step dt={self.dt}")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            duration=15.0,
-            transient=5.0,
-            replicates=2,
-            lags=10,
-            max_components=3,
-            spectrum_window=2.0,
-            windows=(0.1, 1.0, 10.0),
-            neighborhood=20,
-        )
 
 
 def window_samples(config: Config, n_points: int) -> list[int]:

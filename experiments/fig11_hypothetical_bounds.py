@@ -16,8 +16,10 @@ import dataclasses
 import math
 import sys
 from collections.abc import Mapping
+from numbers import Real
 from typing import Any
 
+from goalbayes._validation import each, interval
 from goalbayes.studies.completion import (
     CompletionConfig,
     add_cell_times,
@@ -30,7 +32,7 @@ from goalbayes.studies.completion import (
     split_test,
     stack_counts,
 )
-from goalbayes.workflow import ConfigError, RunDir, report, script_main
+from goalbayes.workflow import RunDir, report, script_main
 from goalbayes.workflow.cache import Cache
 from goalbayes.workflow.timing import Timer
 
@@ -43,19 +45,15 @@ PAPER = "same tendency: goals below the (hypothetical) bound preferred"
 class Config(CompletionConfig):
     """Fig. 11 settings; ``demo_goals`` x ``hypothetical_bounds`` runs."""
 
+    _parameter_constraints = {
+        "demo_goals": each(Real),
+        "hypothetical_bounds": each(interval(Real, 0, math.pi, closed="left")),
+    }
+    SMOKE = {"hypothetical_bounds": (0.19, math.pi / 8)}
+
     demo_goals: tuple[float, ...] = (0.0, 0.2)
     hypothetical_bounds: tuple[float, ...] = (0.09, 0.19, 0.29, math.pi / 8, 0.49)
     conditions: tuple[str, ...] = ("same",)
-
-    def validate(self) -> None:
-        super().validate()
-        if not self.demo_goals or not self.hypothetical_bounds:
-            raise ConfigError("demo_goals and hypothetical_bounds must not be empty")
-        if any(not 0 <= b < math.pi for b in self.hypothetical_bounds):
-            raise ConfigError("hypothetical_bounds must lie in [0, pi)")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(super().smoke(), hypothetical_bounds=(0.19, math.pi / 8))
 
 
 def bound_study(

@@ -15,10 +15,12 @@ from __future__ import annotations
 import dataclasses
 import sys
 from collections.abc import Mapping
+from numbers import Integral
 from typing import Any
 
 import numpy as np
 
+from goalbayes._validation import interval
 from goalbayes.studies.completion import (
     CONDITIONS,
     CompletionConfig,
@@ -29,7 +31,8 @@ from goalbayes.studies.completion import (
     single_shot_cell,
     split_test,
 )
-from goalbayes.workflow import ConfigError, RunDir, child_seed, report, script_main
+from goalbayes.workflow import RunDir, child_seed, report, script_main
+from goalbayes.workflow.config import KEEP
 from goalbayes.workflow.timing import Timer
 
 NAME = "fig12_single_shot"
@@ -41,20 +44,13 @@ PAPER = "same tendency as Fig. 10 from single swings"
 class Config(CompletionConfig):
     """Fig. 12 settings."""
 
+    _parameter_constraints = {"num_demo_swings": interval(Integral, 1, None, closed="left")}
+    SMOKE = {"duration": 15.0, "embedding_lags": KEEP, "num_demo_swings": 6}
+
     duration: float = 20.0
     num_demo_swings: int = 30
     embedding_lags: int = 10
     pooled_candidates: bool = False
-
-    def validate(self) -> None:
-        super().validate()
-        if self.num_demo_swings < 1:
-            raise ConfigError(f"num_demo_swings must be >= 1, got {self.num_demo_swings}")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            super().smoke(), duration=15.0, embedding_lags=self.embedding_lags, num_demo_swings=6
-        )
 
 
 def main(config: Config, run: RunDir) -> dict:

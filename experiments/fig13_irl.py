@@ -15,11 +15,14 @@ import dataclasses
 import math
 import sys
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 from scipy.stats import spearmanr
 
+from goalbayes._backends import REFERENCE_BACKEND
+from goalbayes._validation import each, interval, one_of
 from goalbayes.irl import START_STATES, fit_maxent_irl
 from goalbayes.workflow import (
     ConfigError,
@@ -45,8 +48,23 @@ class Config(DemonstrationConfig):
         num_trials: Demonstration trials.
     """
 
+    _parameter_constraints = {
+        "goal": interval(Real, None, None, closed="neither"),
+        "num_trials": interval(Integral, 1, None, closed="left"),
+        "every": interval(Integral, 1, None, closed="left"),
+        "num_actions": interval(Integral, 2, None, closed="left"),
+        "samples_per_tile": interval(Integral, 1, None, closed="left"),
+        "max_iter": interval(Integral, 1, None, closed="left"),
+        "tiles": each(interval(Integral, 1, None, closed="left")),
+        "horizon": interval(Integral, 2, None, closed="left"),
+        "start_states": one_of(*START_STATES),
+        "l2": interval(Real, 0, None, closed="left"),
+        "tol": interval(Real, 0, None, closed="neither"),
+    }
+    SMOKE = {"samples_per_tile": 8, "max_iter": 100}
+
     goal: float = 0.0
-    backend: str = "eager"
+    backend: str = REFERENCE_BACKEND
     num_trials: int = 1
     tiles: tuple[int, int] = (64, 64)
     every: int = 3
@@ -69,29 +87,11 @@ class Config(DemonstrationConfig):
 
     def validate(self) -> None:
         super().validate()
-        if not math.isfinite(self.goal):
-            raise ConfigError(f"goal must be finite, got {self.goal}")
-        for key in ("num_trials", "every", "num_actions", "samples_per_tile", "max_iter"):
-            if getattr(self, key) < 1:
-                raise ConfigError(f"{key} must be >= 1, got {getattr(self, key)}")
-        if self.num_actions < 2:
-            raise ConfigError(f"num_actions must be >= 2, got {self.num_actions}")
-        if min(self.tiles) < 1:
-            raise ConfigError(f"tiles must be positive, got {self.tiles}")
-        if self.horizon < 2:
-            raise ConfigError(f"horizon must be >= 2, got {self.horizon}")
         kept = round((self.duration - self.transient) / self.dt) // self.every
         if kept < self.horizon:
             raise ConfigError(
                 f"horizon={self.horizon} exceeds the {kept} sampled states of a trial"
             )
-        if self.start_states not in START_STATES:
-            raise ConfigError(f"start_states must be one of {START_STATES}")
-        if self.l2 < 0 or self.tol <= 0:
-            raise ConfigError("l2 must be >= 0 and tol > 0")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(self, samples_per_tile=8, max_iter=100)
 
 
 def _near_bound(angle: float, velocity: float, theta_min: float, width: float) -> bool:

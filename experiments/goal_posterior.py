@@ -21,10 +21,12 @@ import dataclasses
 import os
 import sys
 import time
+from numbers import Integral, Real
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from goalbayes._validation import interval, one_of
 from goalbayes.models.settings import GoalEngineConfig
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 
@@ -64,6 +66,14 @@ class Config(GoalEngineConfig):
         "num_samples": 300,
     }
     NEEDS_BOUND = False  # a user's series may come from a body without a bound
+    _parameter_constraints = {
+        "observed_mass": interval(Real, 0, None, closed="neither"),
+        "observed_length": interval(Real, 0, None, closed="neither"),
+        "observed_trial": [interval(Integral, 0, None, closed="left"), None],
+        "imitator_mass": interval(Real, 0, None, closed="neither"),
+        "imitator_length": interval(Real, 0, None, closed="neither"),
+        "engine": one_of("grid", "svi", "importance"),
+    }
 
     demo_goal: float = 0.0
     observed_path: str | None = None
@@ -77,13 +87,6 @@ class Config(GoalEngineConfig):
 
     def validate(self) -> None:
         super().validate()
-        for name in ("imitator_mass", "imitator_length", "observed_mass", "observed_length"):
-            if getattr(self, name) <= 0:
-                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.observed_trial is not None and self.observed_trial < 0:
-            raise ConfigError(f"observed_trial must be >= 0, got {self.observed_trial}")
-        if self.engine not in ("grid", "svi", "importance"):
-            raise ConfigError(f"engine must be grid, svi or importance, got {self.engine!r}")
         if self.observed_path is not None:
             from goalbayes.sim.io import load_series
 

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from numbers import Integral
 
 import numpy as np
 
+from goalbayes._validation import interval, subset_of
 from goalbayes.models.settings import GoalEngineConfig
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 
@@ -47,16 +49,18 @@ class Config(GoalEngineConfig):
         "num_samples": 300,
     }
 
+    _parameter_constraints = {
+        "num_seeds": interval(Integral, 1, None, closed="left"),
+        "engines": subset_of("grid", "importance", "svi"),
+    }
+
     num_seeds: int = 10
     engines: tuple[str, ...] = ("grid", "importance", "svi")
 
     def validate(self) -> None:
         super().validate()
-        if self.num_seeds < 1:
-            raise ConfigError("num_seeds must be >= 1")
-        bad = sorted(set(self.engines) - {"grid", "importance", "svi"})
-        if bad or "grid" not in self.engines:
-            raise ConfigError(f"engines must include grid and be among grid/importance/svi: {bad}")
+        if "grid" not in self.engines:
+            raise ConfigError(f"engines must include grid, got {self.engines}")
 
 
 def main(config: Config, run: RunDir) -> dict:

@@ -17,14 +17,16 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from numbers import Integral
 
 import numpy as np
 
+from goalbayes._validation import each, interval
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.irl import irl_goal_posterior
 from goalbayes.models.settings import GoalGridConfig
 from goalbayes.symbols import DEFAULT, MethodConfig
-from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
+from goalbayes.workflow import RunDir, child_seed, script_main
 from goalbayes.workflow.files import write_table
 
 NAME = "irl_vs_dof"
@@ -54,6 +56,12 @@ class Config(GoalGridConfig):
         "irl_tiles": 16,
     }
 
+    _parameter_constraints = {
+        "demo_seeds": each(interval(Integral, 0, None, closed="left")),
+        "dof_num_trials": interval(Integral, 1, None, closed="left"),
+        "irl_tiles": interval(Integral, 4, None, closed="left"),
+    }
+
     demo_seeds: tuple[int, ...] = (1, 2, 3)
     dof_num_trials: int = DEFAULT.num_actions
     irl_tiles: int = 64
@@ -61,13 +69,6 @@ class Config(GoalGridConfig):
     def method(self) -> MethodConfig:
         """The DoF model's method settings: :data:`DEFAULT` with ``dof_num_trials``."""
         return DEFAULT.replace(num_actions=self.dof_num_trials)
-
-    def validate(self) -> None:
-        super().validate()
-        if not self.demo_seeds:
-            raise ConfigError("demo_seeds must not be empty")
-        if self.dof_num_trials < 1 or self.irl_tiles < 4:
-            raise ConfigError("dof_num_trials must be >= 1 and irl_tiles >= 4")
 
 
 def main(config: Config, run: RunDir) -> dict:

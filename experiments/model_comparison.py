@@ -25,12 +25,14 @@ import dataclasses
 import math
 import sys
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 
+from goalbayes._validation import each, interval
 from goalbayes.models.settings import GoalTableConfig
-from goalbayes.workflow import ConfigError, RunDir, child_seed, report, script_main
+from goalbayes.workflow import RunDir, child_seed, report, script_main
 from goalbayes.workflow.files import write_table
 
 NAME = "model_comparison"
@@ -71,15 +73,13 @@ class Config(GoalTableConfig):
         "irl_tiles": 8,
     }
 
+    _parameter_constraints = {
+        "theta_mins": each(interval(Real, 0, math.pi, closed="neither")),
+        "irl_tiles": interval(Integral, 4, None, closed="left"),
+    }
+
     theta_mins: tuple[float, ...] = (math.pi / 8, math.pi / 6)
     irl_tiles: int = 32
-
-    def validate(self) -> None:
-        super().validate()
-        if not self.theta_mins or not all(0 < t < math.pi for t in self.theta_mins):
-            raise ConfigError(f"theta_mins must be non-empty, each in (0, pi): {self.theta_mins}")
-        if self.irl_tiles < 4:
-            raise ConfigError(f"irl_tiles must be >= 4, got {self.irl_tiles}")
 
 
 def _record(post) -> dict[str, Any]:

@@ -21,10 +21,12 @@ import dataclasses
 import sys
 import time
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 
+from goalbayes._validation import each, interval
 from goalbayes.recognition import FEATURES, per_class_accuracy, summarize
 from goalbayes.sim import Trajectory
 from goalbayes.studies.recognition import (
@@ -98,6 +100,22 @@ class Config(RecognitionConfig):
         variants: Single-choice variants at the default setting.
     """
 
+    _parameter_constraints = {
+        "noise_values": each(interval(Real, 0, None, closed="left"), allow_empty=True),
+        "neighbors_values": each(interval(Integral, 1, None, closed="left"), allow_empty=True),
+    }
+    SMOKE = {
+        "duration": 15.0,
+        "transient": 5.0,
+        "replicates": 1,
+        "lags": 10,
+        "max_components": 3,
+        "spectrum_window": 2.0,
+        "noise_values": (1.0,),
+        "neighbors_values": (3,),
+        "variants": (Variant(lags=5, n_neighbors=2),),
+    }
+
     replicates: int = 5
     seed: int = 1000  # a tuning study (docs/seeds.md)
     noise_values: tuple[float, ...] = (0.3, 1.0, 3.0)
@@ -124,10 +142,6 @@ class Config(RecognitionConfig):
         super().validate()
         if not (self.noise_values and self.neighbors_values):
             raise ConfigError("sensitivity needs noise_values and neighbors_values")
-        if any(not v >= 0 for v in self.noise_values):
-            raise ConfigError(f"noise_values must be >= 0, got {self.noise_values}")
-        if any(k < 1 for k in self.neighbors_values):
-            raise ConfigError(f"neighbors_values must be >= 1, got {self.neighbors_values}")
         for v in self.variants:
             s = self.settings(v)
             check_method(
@@ -138,20 +152,6 @@ class Config(RecognitionConfig):
     def settings(self, variant: Variant) -> dict[str, Any]:
         """The method settings of ``variant`` (the study's, overridden)."""
         return {**self.method_settings(), **variant.changes()}
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            duration=15.0,
-            transient=5.0,
-            replicates=1,
-            lags=10,
-            max_components=3,
-            spectrum_window=2.0,
-            noise_values=(1.0,),
-            neighbors_values=(3,),
-            variants=(Variant(lags=5, n_neighbors=2),),
-        )
 
 
 def run_grid(config: Config, actions) -> tuple[list[dict], dict[str, Any]]:

@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from numbers import Integral, Real
 
 import numpy as np
 
+from goalbayes._validation import each, interval
 from goalbayes.models.settings import GoalTableConfig
-from goalbayes.workflow import ConfigError, RunDir, child_seed, numpy_rng, script_main
+from goalbayes.workflow import RunDir, child_seed, numpy_rng, script_main
 
 NAME = "sbc_goal"
 DESCRIPTION = (
@@ -57,19 +59,18 @@ class Config(GoalTableConfig):
     # 20 x 60 s would take about 5x as long). The symbol settings (lags, K, selection,
     # pseudocount) are the shared ones. So this SBC checks the model at 6 candidates per
     # goal, a noisier likelihood than the default's (notes/inference_report.md).
+    _parameter_constraints = {
+        "num_replicates": interval(Integral, 2, None, closed="left"),
+        "num_bins": interval(Integral, 2, None, closed="left"),
+        "taus": each(interval(Real, 0, 1, closed="right")),
+    }
+
     goal_step: float = 0.1
     num_trials: int = 6
     candidate_duration: float = 40.0
     num_replicates: int = 200
     num_bins: int = 5
     taus: tuple[float, ...] = (1.0, 0.3, 0.1)
-
-    def validate(self) -> None:
-        super().validate()
-        if self.num_replicates < 2 or self.num_bins < 2:
-            raise ConfigError("num_replicates and num_bins must be >= 2")
-        if any(not 0 < t <= 1 for t in self.taus):
-            raise ConfigError(f"taus must lie in (0, 1], got {self.taus}")
 
 
 def main(config: Config, run: RunDir) -> dict:

@@ -15,7 +15,11 @@ A constraint is whatever :func:`sklearn.utils._param_validation.make_constraint`
 admits a ``bool`` and never admits NaN. The string ``"no_validation"`` skips a parameter.
 
 The constraint classes are imported from scikit-learn on first access, so the scalar helpers
-stay cheap to import.
+stay cheap to import. For declarations that must not import scikit-learn when their class is
+defined (the experiment configs of :mod:`goalbayes.workflow.config`, read by the command
+line), :func:`interval` declares an :class:`Interval` built on its first check, and
+:func:`one_of`, :func:`each` and :func:`subset_of` declare a choice, a non-empty tuple of
+values each satisfying a constraint, and a non-empty subset of choices.
 
 Example:
     >>> from dataclasses import dataclass
@@ -69,6 +73,10 @@ __all__ = [
     "check_choice",
     "check_int",
     "check_real",
+    "each",
+    "interval",
+    "one_of",
+    "subset_of",
     "validate_params",
 ]
 
@@ -212,6 +220,117 @@ def check_choice(name: str, value: Any, options: Iterable[Any], *, caller: str |
     return value
 
 
+# --------------------------------------------------------------------------- declarations
+class _Declared:
+    """Base of the constraints declared here; :meth:`built` is what gets checked."""
+
+    def built(self) -> Any:
+        return self
+
+    def is_satisfied_by(self, value: Any) -> bool:
+        raise NotImplementedError
+
+    def __str__(self) -> str:
+        raise NotImplementedError
+
+
+class _LazyInterval(_Declared):
+    """A scikit-learn :class:`Interval`, built on its first check."""
+
+    def __init__(self, kind: type, left: float | None, right: float | None, closed: str):
+        if closed not in _CLOSED:
+            raise ValueError(f"closed must be one of {_CLOSED}; got {closed!r}")
+        self._args = (kind, left, right, closed)
+        self._interval: Any = None
+
+    def built(self) -> Any:
+        if self._interval is None:
+            from sklearn.utils._param_validation import Interval
+
+            kind, left, right, closed = self._args
+            self._interval = Interval(kind, left, right, closed=closed)
+        return self._interval
+
+    def __str__(self) -> str:
+        return str(self.built())
+
+
+class _OneOf(_Declared):
+    def __init__(self, values: tuple[Any, ...]):
+        self.values = values
+
+    def is_satisfied_by(self, value: Any) -> bool:
+        try:
+            return any(value == v and type(value) is type(v) for v in self.values)
+        except TypeError:
+            return False
+
+    def __str__(self) -> str:
+        return "one of " + ", ".join(repr(v) for v in self.values)
+
+
+class _Each(_Declared):
+    def __init__(self, constraint: Any, allow_empty: bool):
+        self.constraint = constraint
+        self.allow_empty = allow_empty
+
+    def is_satisfied_by(self, value: Any) -> bool:
+        if not isinstance(value, tuple) or not (value or self.allow_empty):
+            return False
+        inner = _made(self.constraint)
+        return all(_satisfied(inner, v) for v in value)
+
+    def __str__(self) -> str:
+        kind = "a list" if self.allow_empty else "a non-empty list"
+        return f"{kind}, each {_made(self.constraint)}"
+
+
+class _SubsetOf(_Declared):
+    def __init__(self, values: tuple[Any, ...]):
+        self.values = values
+
+    def is_satisfied_by(self, value: Any) -> bool:
+        if not isinstance(value, tuple) or not value:
+            return False
+        return all(_OneOf(self.values).is_satisfied_by(v) for v in value)
+
+    def __str__(self) -> str:
+        return "a non-empty list of values among " + ", ".join(repr(v) for v in self.values)
+
+
+def interval(
+    kind: type, left: float | None, right: float | None, *, closed: str = "both"
+) -> _Declared:
+    """Declare ``Interval(kind, left, right, closed=closed)`` without importing scikit-learn
+    until it is first checked (``kind``: :class:`numbers.Integral` or :class:`numbers.Real`)."""
+    return _LazyInterval(kind, left, right, closed)
+
+
+def one_of(*values: Any) -> _Declared:
+    """Declare a choice among ``values`` (same type and value)."""
+    return _OneOf(tuple(values))
+
+
+def each(constraint: Any, *, allow_empty: bool = False) -> _Declared:
+    """Declare a tuple (non-empty unless ``allow_empty``) whose every element satisfies
+    ``constraint``."""
+    return _Each(constraint, allow_empty)
+
+
+def subset_of(*values: Any) -> _Declared:
+    """Declare a non-empty tuple of choices among ``values`` (repeats allowed)."""
+    return _SubsetOf(tuple(values))
+
+
+def _made(constraint: Any) -> Any:
+    """The checkable form of one declared constraint."""
+    if isinstance(constraint, _Declared):
+        return constraint.built()
+    from sklearn.utils._param_validation import make_constraint
+
+    return make_constraint(constraint)
+
+
 def _satisfied(constraint: Any, value: Any) -> bool:
     """Whether ``value`` satisfies one sklearn constraint object (bools and NaN excluded
     from intervals)."""
@@ -253,8 +372,6 @@ def validate_params(
         ValueError: The first parameter that satisfies none of its constraints, in one line:
             ``"<caller>: <name> must be <constraint>; got <value>"``.
     """
-    from sklearn.utils._param_validation import make_constraint
-
     is_mapping = isinstance(obj_or_dict, Mapping)
     if constraints is None:
         constraints = getattr(obj_or_dict, "_parameter_constraints", None)
@@ -274,7 +391,7 @@ def validate_params(
                 continue
             value = getattr(obj_or_dict, name)
         alternatives = allowed if isinstance(allowed, list) else [allowed]
-        made = [make_constraint(c) for c in alternatives]
+        made = [_made(c) for c in alternatives]
         if any(_satisfied(c, value) for c in made):
             continue
         visible = [c for c in made if not getattr(c, "hidden", False)] or made

@@ -11,8 +11,9 @@ Three frozen config bases, each adding one layer to the demonstration settings o
 * :class:`GoalEngineConfig` -- the tempering exponent of that table and the sample count of
   the sampling engines of :func:`goalbayes.models.goal.infer_goal`.
 
-Each experiment declares its seconds-long smoke variant as the class attribute ``SMOKE``
-(field -> value) instead of writing :meth:`~goalbayes.workflow.ExperimentConfig.smoke` again.
+Each declares its fields' constraints and each experiment its seconds-long smoke variant as
+class attributes (``_parameter_constraints``, ``SMOKE``) of
+:class:`~goalbayes.workflow.ExperimentConfig`.
 """
 
 from __future__ import annotations
@@ -20,10 +21,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from goalbayes._validation import interval
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow import ConfigError, DemonstrationConfig, regular_grid
 
@@ -39,7 +42,6 @@ class GoalGridConfig(DemonstrationConfig):
     """The goal grid of an experiment that infers the goal G of a demonstration.
 
     Class attributes (not config fields):
-        SMOKE: ``field -> value`` of the smoke variant returned by :meth:`smoke`.
         NEEDS_BOUND: Whether the experiment compares goal-failed (G = 0) with goal-achieved
             (G = theta_min) demonstrations, so that theta_min must be > 0.
 
@@ -49,8 +51,11 @@ class GoalGridConfig(DemonstrationConfig):
         seed: Root seed of every random draw (held out: docs/seeds.md).
     """
 
-    SMOKE: ClassVar[Mapping[str, Any]] = {}
     NEEDS_BOUND: ClassVar[bool] = True
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "goal_step": interval(Real, 0, None, closed="neither"),
+        "goal_max": interval(Real, 0, math.pi, closed="neither"),
+    }
 
     goal_step: float = 0.05
     goal_max: float = 0.9
@@ -59,13 +64,10 @@ class GoalGridConfig(DemonstrationConfig):
     def validate(self) -> None:
         super().validate()
         if self.NEEDS_BOUND and self.theta_min <= 0:
-            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
-        if self.goal_step <= 0 or not 0 < self.goal_max < math.pi:
-            raise ConfigError("goal_step must be > 0 and goal_max in (0, pi)")
-
-    def smoke(self) -> GoalGridConfig:
-        """The smoke variant: this config with the class's ``SMOKE`` values."""
-        return dataclasses.replace(self, **self.SMOKE)
+            raise ConfigError(
+                f"theta_min must be in (0, pi) for goal-failed vs goal-achieved, "
+                f"got {self.theta_min}"
+            )
 
     @property
     def goals(self) -> np.ndarray:
@@ -111,13 +113,20 @@ class GoalTableConfig(GoalGridConfig):
     n_neighbors: int = DEFAULT.n_neighbors
     max_components: int = DEFAULT.max_components
 
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "num_trials": interval(Integral, 1, None, closed="left"),
+        "embedding_lags": interval(Integral, 1, None, closed="left"),
+        "n_neighbors": interval(Integral, 1, None, closed="left"),
+        "max_components": interval(Integral, 1, None, closed="left"),
+    }
+
     def validate(self) -> None:
         super().validate()
-        for name in ("num_trials", "embedding_lags", "n_neighbors", "max_components"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.candidate_duration <= self.transient:
-            raise ConfigError("candidate_duration must exceed transient")
+            raise ConfigError(
+                f"candidate_duration must exceed transient ({self.transient} s), "
+                f"got {self.candidate_duration}"
+            )
 
     def method(self) -> MethodConfig:
         """The method settings of the likelihood table: :data:`DEFAULT` with this config's
@@ -167,15 +176,13 @@ class GoalEngineConfig(GoalTableConfig):
         num_samples: Posterior samples of the svi and importance engines (>= 1).
     """
 
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "tempering": interval(Real, 0, 1, closed="right"),
+        "num_samples": interval(Integral, 1, None, closed="left"),
+    }
+
     tempering: float = 1.0
     num_samples: int = 2000
-
-    def validate(self) -> None:
-        super().validate()
-        if isinstance(self.tempering, str) or not 0 < self.tempering <= 1:
-            raise ConfigError(f"tempering must be in (0, 1], got {self.tempering!r}")
-        if self.num_samples < 1:
-            raise ConfigError(f"num_samples must be >= 1, got {self.num_samples}")
 
     def likelihood_table(
         self, demonstration: Trajectory, seed: int, **options: Any

@@ -19,10 +19,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from numbers import Integral, Real
+from typing import Any, ClassVar
 
 import numpy as np
 
+from goalbayes._backends import DEFAULT_BACKEND, REFERENCE_BACKEND
+from goalbayes._validation import interval, one_of
 from goalbayes.recognition import (
     FEATURES,
     DensityClassifier,
@@ -119,6 +122,14 @@ class RecognitionConfig(DemonstrationConfig):
         num_peaks: Peak frequencies per window.
     """
 
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "theta_min": interval(Real, 0, math.pi, closed="neither"),
+        "replicates": interval(Integral, 1, None, closed="left"),
+        "max_components": interval(Integral, 1, None, closed="left"),
+        "num_peaks": interval(Integral, 1, None, closed="left"),
+        "backend": one_of(DEFAULT_BACKEND, REFERENCE_BACKEND),
+    }
+
     noise_std: float = 0.3
     replicates: int = 20
     # The method settings are METHOD's: the shared configuration with K 3 and 20 lags
@@ -135,8 +146,6 @@ class RecognitionConfig(DemonstrationConfig):
 
     def validate(self) -> None:
         super().validate()
-        if self.theta_min <= 0:
-            raise ConfigError(f"theta_min must be in (0, pi), got {self.theta_min}")
         check_method(**{k: getattr(self, k) for k in METHOD_KEYS if k != "common_units"})
         kept = self.samples_per_action
         w = int(round(self.spectrum_window / self.dt))
@@ -146,11 +155,6 @@ class RecognitionConfig(DemonstrationConfig):
             )
         if self.lags + self.n_neighbors + 2 * self.theiler + 1 > kept:
             raise ConfigError(f"lags={self.lags} leave too few of the {kept} kept samples")
-        for name in ("replicates", "max_components", "num_peaks"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.backend not in ("numba", "eager"):
-            raise ConfigError(f"backend must be 'numba' or 'eager', got {self.backend!r}")
 
     @property
     def samples_per_action(self) -> int:

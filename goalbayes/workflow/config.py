@@ -24,11 +24,14 @@ import tomllib
 import types
 import typing
 from collections.abc import Mapping
+from numbers import Integral, Real
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
+from goalbayes._backends import BACKENDS, DEFAULT_BACKEND
+from goalbayes._validation import interval, one_of, validate_params
 from goalbayes.workflow.files import to_jsonable
 
 __all__ = [
@@ -36,6 +39,7 @@ __all__ = [
     "ArmDemonstrationConfig",
     "ConfigError",
     "DemonstrationConfig",
+    "KEEP",
     "ExperimentConfig",
     "config_from_mapping",
     "config_hash",
@@ -52,6 +56,16 @@ MAX_GRID_POINTS = 1_000_000
 
 class ConfigError(ValueError):
     """An invalid experiment configuration; the message names the key."""
+
+
+class _Keep:
+    def __repr__(self) -> str:
+        return "KEEP"
+
+
+#: A ``SMOKE`` value meaning "the full config's value": it cancels a base class's smoke
+#: override of that field.
+KEEP: Any = _Keep()
 
 
 def config_hash(fields: Any, length: int = 16) -> str:
@@ -190,31 +204,66 @@ def check_types(cfg: Any) -> None:
 
 
 # --------------------------------------------------------------------------- configs
+def _merged(cls: type, attribute: str) -> dict[str, Any]:
+    """The ``attribute`` mappings of ``cls`` and its bases, the nearest class winning."""
+    out: dict[str, Any] = {}
+    for klass in reversed(cls.__mro__):
+        out.update(klass.__dict__.get(attribute, {}))
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class ExperimentConfig:
     """Base of every experiment config: frozen, checked on construction.
 
-    Subclasses add fields with defaults and may override :meth:`validate` (call
-    ``super().validate()``) and :meth:`smoke` (the seconds-long variant CI runs).
+    A subclass adds fields with defaults and declares, as class attributes (not fields):
+
+    - ``_parameter_constraints``: field -> constraint (or a list of alternatives), as
+      scikit-learn's estimators declare theirs (:mod:`goalbayes._validation`: ``interval``,
+      ``one_of``, ``each``, ``subset_of``, ``None``, a type); checked on construction after
+      the types, a subclass's entry replacing its bases' for the same field;
+    - ``SMOKE``: field -> value of the seconds-long variant CI runs (:meth:`smoke`), merged
+      over the bases the same way (:data:`KEEP` cancels a base's entry).
+
+    Only checks that relate several fields go in :meth:`validate` (call
+    ``super().validate()``).
 
     Attributes:
         seed: Root seed of every random draw of the run (>= 0).
     """
 
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "seed": interval(Integral, 0, None, closed="left"),
+    }
+    SMOKE: ClassVar[Mapping[str, Any]] = {}
+
     seed: int = 0
 
     def __post_init__(self) -> None:
         check_types(self)
+        try:
+            validate_params(self, self.constraints(), caller="")
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
         self.validate()
 
+    @classmethod
+    def constraints(cls) -> dict[str, Any]:
+        """The declared constraints of every field, the bases' included."""
+        return _merged(cls, "_parameter_constraints")
+
+    @classmethod
+    def smoke_changes(cls) -> dict[str, Any]:
+        """The fields :meth:`smoke` changes and their values, the bases' included."""
+        return {k: v for k, v in _merged(cls, "SMOKE").items() if v is not KEEP}
+
     def validate(self) -> None:
-        """Range checks; raise :class:`ConfigError` naming the key."""
-        if self.seed < 0:
-            raise ConfigError(f"seed must be >= 0, got {self.seed}")
+        """Checks across fields; raise :class:`ConfigError` naming the key."""
 
     def smoke(self) -> ExperimentConfig:
-        """The smoke variant of this config (default: unchanged)."""
-        return self
+        """The smoke variant of this config: its ``SMOKE`` values (unchanged if none)."""
+        changes = self.smoke_changes()
+        return dataclasses.replace(self, **changes) if changes else self
 
     def replace(self, **changes: Any) -> ExperimentConfig:
         """A copy with ``changes`` applied (checked again)."""
@@ -239,24 +288,27 @@ class DemonstrationConfig(ExperimentConfig):
         backend: Simulation backend: numba, eager or compiled.
     """
 
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "theta_min": interval(Real, 0, math.pi, closed="left"),
+        "noise_std": interval(Real, 0, None, closed="left"),
+        "transient": interval(Real, 0, None, closed="left"),
+        "dt": interval(Real, 0, None, closed="neither"),
+        "backend": one_of(*BACKENDS),
+    }
+
     theta_min: float = math.pi / 8
     noise_std: float = 1.0
     duration: float = 60.0
     transient: float = 10.0
     dt: float = 0.01
-    backend: str = "numba"
+    backend: str = DEFAULT_BACKEND
 
     def validate(self) -> None:
         super().validate()
-        if not 0.0 <= self.theta_min < math.pi:
-            raise ConfigError(f"theta_min must be in [0, pi), got {self.theta_min}")
-        for name in ("noise_std", "transient"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if self.dt <= 0 or self.duration <= self.transient:
-            raise ConfigError("need dt > 0 and 0 <= transient < duration")
-        if self.backend not in ("eager", "numba", "compiled"):
-            raise ConfigError(f"backend must be eager, numba or compiled, got {self.backend!r}")
+        if self.duration <= self.transient:
+            raise ConfigError(
+                f"duration must exceed transient ({self.transient} s), got {self.duration}"
+            )
 
     @property
     def goal_failed(self) -> float:
@@ -321,6 +373,11 @@ class ArmDemonstrationConfig(ExperimentConfig):
         transient: Seconds dropped at the start of each demonstration (>= 0).
     """
 
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "noise_std": interval(Real, 0, None, closed="left"),
+        "transient": interval(Real, 0, None, closed="left"),
+    }
+
     seed: int = 10000
     wall_x: float = 0.4
     goal_failed: float = 0.5
@@ -331,11 +388,13 @@ class ArmDemonstrationConfig(ExperimentConfig):
     def validate(self) -> None:
         super().validate()
         if not self.goal_failed > self.wall_x:
-            raise ConfigError(f"goal_failed must be beyond wall_x, got {self.goal_failed}")
-        if self.noise_std < 0:
-            raise ConfigError(f"noise_std must be >= 0, got {self.noise_std}")
-        if not 0.0 <= self.transient < self.duration:
-            raise ConfigError(f"transient must be in [0, duration), got {self.transient}")
+            raise ConfigError(
+                f"goal_failed must be beyond wall_x ({self.wall_x} m), got {self.goal_failed}"
+            )
+        if self.transient >= self.duration:
+            raise ConfigError(
+                f"transient must be below duration ({self.duration} s), got {self.transient}"
+            )
 
     @property
     def goal_achieved(self) -> float:

@@ -8,12 +8,16 @@ See :mod:`goalbayes.studies.completion` (docs/science.md §3-4) and
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
+from numbers import Integral, Real
+from typing import Any, ClassVar
 
 import numpy as np
 
+from goalbayes._validation import interval, one_of, subset_of
 from goalbayes.sim import Pendulum, Trajectory
 from goalbayes.symbols.method import DEFAULT, MethodConfig
-from goalbayes.workflow.config import ConfigError, DemonstrationConfig, regular_grid
+from goalbayes.workflow.config import DemonstrationConfig, regular_grid
 from goalbayes.workflow.seeds import child_seed
 
 __all__ = [
@@ -59,6 +63,26 @@ class CompletionConfig(DemonstrationConfig):
         common_random_numbers: Reuse the same simulation trials for every goal.
     """
 
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "goal_step": interval(Real, 0, None, closed="neither"),
+        "goal_max": interval(Real, 0, None, closed="left"),
+        "num_actions": interval(Integral, 1, None, closed="left"),
+        "embedding_lags": interval(Integral, 1, None, closed="left"),
+        "n_neighbors": interval(Integral, 1, None, closed="left"),
+        "max_components": interval(Integral, 1, None, closed="left"),
+        "pseudocount": interval(Real, 0, None, closed="neither"),
+        "conditions": subset_of(*CONDITIONS),
+    }
+    # Seconds-long settings: 15-s actions, 7 goals, 2 actions each, 3 components.
+    SMOKE: ClassVar[Mapping[str, Any]] = {
+        "duration": 20.0,
+        "transient": 5.0,
+        "goal_step": 0.15,
+        "num_actions": 2,
+        "max_components": 3,
+        "embedding_lags": 10,
+    }
+
     demo_goal: float = 0.0
     goal_step: float = 0.05
     goal_max: float = 0.9
@@ -77,33 +101,6 @@ class CompletionConfig(DemonstrationConfig):
     pseudocount: float = _METHOD.pseudocount
     common_random_numbers: bool = False
     seed: int = 10000  # held out (docs/seeds.md); the settings were chosen on seeds 1-3
-
-    def validate(self) -> None:
-        super().validate()
-        if self.goal_step <= 0 or self.goal_max < 0:
-            raise ConfigError("goal_step must be > 0 and goal_max >= 0")
-        for name in ("num_actions", "embedding_lags", "n_neighbors", "max_components"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.pseudocount <= 0:
-            raise ConfigError(f"pseudocount must be > 0, got {self.pseudocount}")
-        unknown = sorted(set(self.conditions) - set(CONDITIONS))
-        if unknown or not self.conditions:
-            raise ConfigError(
-                f"conditions must be a non-empty subset of {sorted(CONDITIONS)}, got {unknown}"
-            )
-
-    def smoke(self) -> CompletionConfig:
-        """Seconds-long settings: 15-s actions, 7 goals, 2 actions each, 3 components."""
-        return dataclasses.replace(
-            self,
-            duration=20.0,
-            transient=5.0,
-            goal_step=0.15,
-            num_actions=2,
-            max_components=3,
-            embedding_lags=10,
-        )
 
     @property
     def goals(self) -> np.ndarray:
@@ -173,22 +170,13 @@ class CompletionStudyConfig(CompletionConfig):
     # combination was never chosen on those seeds alone), the cubic-spline resampling from
     # unit-test simulations (seeds 5 and 7). Whether a body counts as "different" uses the
     # condition's known body (the label of Fig. 10's conditions), not an estimate.
+    _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        "body_invariance": one_of(*BODY_INVARIANCE),
+        "invariance_measures": subset_of(*INVARIANCE_MEASURES),
+    }
+
     body_invariance: str = "different"
     invariance_measures: tuple[str, ...] = INVARIANCE_MEASURES
-
-    def validate(self) -> None:
-        super().validate()
-        if self.body_invariance not in BODY_INVARIANCE:
-            raise ConfigError(
-                f"body_invariance must be one of {', '.join(BODY_INVARIANCE)}, "
-                f"got {self.body_invariance!r}"
-            )
-        unknown = sorted(set(self.invariance_measures) - set(INVARIANCE_MEASURES))
-        if unknown or not self.invariance_measures:
-            raise ConfigError(
-                "invariance_measures must be a non-empty subset of "
-                f"{', '.join(INVARIANCE_MEASURES)}, got {list(self.invariance_measures)}"
-            )
 
     def invariance_measures_of(self, condition: str) -> frozenset[str]:
         """The measures applied to the imitator of ``condition`` (empty: today's method)."""
