@@ -1,7 +1,7 @@
 """Two-link arm simulator throughput: the arm completion grid, batched against one at a time.
 
 Reports arm-steps per second (one step of one trajectory: an RK4 step, the controller and
-the wall) of :func:`goalbayes.sim.arm.simulate_arm` for one trajectory, for the 12-goal x
+the wall) of :func:`goalbayes.sim.simulate` of the arm for one trajectory, for the 12-goal x
 8-trial candidate grid of ``arm_completion`` and for 12 x 32, and the speed-up of the
 batched grid over simulating its trajectories one call each, timed in the same run (best
 of several repeats: other load on a shared machine only slows a run down).
@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 
 from benchmarks.bench_pendulum import _best_time
-from goalbayes.sim.arm import ReachController, TwoLinkArm, simulate_arm
+from goalbayes.sim import ReachController, TwoLinkArm, simulate
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -22,18 +22,18 @@ def main(argv: list[str] | None = None) -> dict:
     steps = int(round(duration / arm.dt)) - 1
 
     def grid(trials: int):
-        return simulate_arm(arm, ReachController(goal=goals), duration=duration, num_trials=trials)
+        return simulate(arm, ReachController(goal=goals), duration=duration, num_trials=trials)
 
     def one_at_a_time():
         for g in goals.tolist()[:3]:
             for j in range(8):
-                simulate_arm(arm, ReachController(goal=g), duration=duration, first_trial=j)
+                simulate(arm, ReachController(goal=g), duration=duration, first_trial=j)
 
-    single = steps / _best_time(lambda: simulate_arm(arm, ReachController(), duration=duration), 3)
+    single = steps / _best_time(lambda: simulate(arm, ReachController(), duration=duration), 3)
     rates = {t: goals.numel() * t * steps / _best_time(lambda t=t: grid(t), 3) for t in (8, 32)}
     loop = 3 * 8 * steps / _best_time(one_at_a_time, 2)
     batch = grid(8)
-    loop_traj = simulate_arm(
+    loop_traj = simulate(
         arm, ReachController(goal=float(goals[5])), duration=duration, num_trials=8
     )
     result = {

@@ -51,7 +51,7 @@ from goalbayes._validation import interval, one_of
 from goalbayes.irl import maxent_irl
 from goalbayes.irl.arm_mdp import HAND_MODELS, HandTiles, hand_mdp, hand_states
 from goalbayes.models.goal import infer_goal
-from goalbayes.sim.arm import ReachController, TwoLinkArm, simulate_arm
+from goalbayes.sim import ReachController, TwoLinkArm, simulate
 from goalbayes.symbols.likelihood import DoFLikelihood, Movements
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow import (
@@ -281,7 +281,7 @@ def demonstrations(config: Config, arm: TwoLinkArm, seed: int) -> dict[str, Any]
     """Both demonstrations of seed ``seed`` (one batched call; trial 0 goal-failed, trial 1
     goal-achieved): ``{demonstrator: one-trial ArmTrajectory}``."""
     goals = torch.tensor([config.goal_failed, config.goal_achieved], dtype=torch.float64)
-    both = simulate_arm(
+    both = simulate(
         arm,
         ReachController(goal=goals),
         duration=config.duration,
@@ -298,7 +298,7 @@ def main(config: Config, run: RunDir) -> dict:
     arm = config.arm()
     goals = arm.default_goals()
     with timer("candidates"):
-        cand = simulate_arm(
+        cand = simulate(
             arm,
             ReachController(goal=goals),
             duration=config.duration,

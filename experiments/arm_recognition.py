@@ -42,7 +42,7 @@ from goalbayes.recognition import (
     per_class_accuracy,
     summarize,
 )
-from goalbayes.sim.arm import ReachController, TwoLinkArm, simulate_arm
+from goalbayes.sim import ReachController, TwoLinkArm, simulate
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow import (
     ArmDemonstrationConfig,
@@ -113,7 +113,7 @@ def simulate_actions(config: Config) -> dict[str, Any]:
     n = 2 * config.replicates
     goals = {"goal_failed": config.goal_failed, "goal_achieved": config.goal_achieved}
     return {
-        c: simulate_arm(
+        c: simulate(
             arm,
             ReachController(goal=goals[c]),
             duration=config.duration,

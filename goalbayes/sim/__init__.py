@@ -2,13 +2,14 @@
 simulators, rewards and trajectory files.
 
 What the pipeline needs from any body is written down once in :mod:`~goalbayes.sim.protocol`
-(:class:`Body`; :class:`PendulumBody` presents the pendulum through it). The pendulum, one
+(:class:`Body`; :class:`PendulumBody` presents the pendulum through it) with the one entry point
+:func:`simulate` for every body. The pendulum, one
 module each: :mod:`~goalbayes.sim.body` (the body and its torque laws),
 :mod:`~goalbayes.sim.dynamics` (the one step rule), :mod:`~goalbayes.sim.simulator` (batched
 simulation), :mod:`~goalbayes.sim.trajectory` (the states and their file, and the file and
 time-axis helpers both bodies share), :mod:`~goalbayes.sim.rewards` (task rewards) and
 :mod:`~goalbayes.sim.io` (a user's own angle series). The arm: :mod:`~goalbayes.sim.arm`
-(:class:`TwoLinkArm`, its dynamics and wall, :func:`simulate_arm`),
+(:class:`TwoLinkArm`, its dynamics and wall),
 :mod:`~goalbayes.sim.arm_control` (:class:`ReachController`) and
 :mod:`~goalbayes.sim.arm_trajectory` (:class:`ArmTrajectory`). Units: seconds, radians,
 kilograms, metres (docs/science.md §3).
@@ -34,9 +35,9 @@ from goalbayes.sim.body import (
     ZeroController,
 )
 from goalbayes.sim.dynamics import energy, step, wrap_angle
-from goalbayes.sim.protocol import Body, PendulumBody, check_body
+from goalbayes.sim.protocol import Body, PendulumBody, check_body, simulate
 from goalbayes.sim.rewards import degree_of_optimality, reward_swing_up, reward_swing_up_no_hit
-from goalbayes.sim.simulator import BACKENDS, check_step_size, simulate, trial_generator
+from goalbayes.sim.simulator import BACKENDS, check_step_size, trial_generator
 from goalbayes.sim.trajectory import Trajectory, one_trial
 
 #: The modules whose source determines the pendulum's simulated numbers (for cache keys).

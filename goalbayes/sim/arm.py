@@ -47,6 +47,7 @@ whatever batch it is in, and all goals of a batch share the random numbers trial
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
@@ -148,8 +149,9 @@ class TwoLinkArm:
         return ReachController(goal=goal)
 
     def simulate(self, controller: ReachController | None, **kwargs: Any) -> ArmTrajectory:
-        """:func:`simulate_arm` of this arm (keywords as there)."""
-        return simulate_arm(self, controller, **kwargs)
+        """Simulate this arm (the :class:`Body` member behind :func:`goalbayes.sim.simulate`;
+        keywords as :func:`_simulate_arm`'s)."""
+        return _simulate_arm(self, controller, **kwargs)
 
     def positions(self, traj: ArmTrajectory) -> torch.Tensor:
         """``(*batch, T, 4)`` hand and elbow coordinates, see :meth:`ArmTrajectory.positions`."""
@@ -346,7 +348,18 @@ def _draw(seed: int, first: int, num: int, steps: int) -> tuple[torch.Tensor, to
     return phase, noise
 
 
-def simulate_arm(
+def simulate_arm(arm: TwoLinkArm, controller: ReachController | None, **kwargs: Any):
+    """Deprecated: ``goalbayes.sim.simulate(arm, controller, ...)``, the one entry point for
+    every body (the same numbers; keywords as :func:`_simulate_arm`'s)."""
+    warnings.warn(
+        "simulate_arm is deprecated; use goalbayes.sim.simulate(arm, controller, ...)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return _simulate_arm(arm, controller, **kwargs)
+
+
+def _simulate_arm(
     arm: TwoLinkArm,
     controller: ReachController | None,
     *,

@@ -12,13 +12,12 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
-import numpy as np
 import torch
 
 from goalbayes.sim.arm_control import ReachController
-from goalbayes.sim.trajectory import onsets, read_npz, start_index, write_npz
+from goalbayes.sim.trajectory import TrajectoryBase, onsets, read_npz
 
 __all__ = ["ArmTrajectory", "register_body"]
 
@@ -33,8 +32,9 @@ def register_body(cls: type) -> type:
 
 
 @dataclass(frozen=True, eq=False)
-class ArmTrajectory:
-    """Simulated states of one call to :func:`goalbayes.sim.arm.simulate_arm`.
+class ArmTrajectory(TrajectoryBase):
+    """Simulated states of one call to :func:`goalbayes.sim.simulate` of a
+    :class:`~goalbayes.sim.TwoLinkArm`.
 
     Shapes: ``batch = (B, num_trials)`` for a batched goal and ``(num_trials,)`` otherwise;
     ``steps`` samples in time.
@@ -61,22 +61,13 @@ class ArmTrajectory:
     controller: ReachController | None
     meta: dict[str, Any] = field(default_factory=dict)
 
-    # -- shape ------------------------------------------------------------------------
+    SAMPLES: ClassVar[dict[str, int]] = {"q": 1, "qd": 1, "contact": 0}
+    PER_TRIAL: ClassVar[tuple[str, ...]] = ("offset",)
+
     @property
     def dt(self) -> float:
+        """The arm's time step (s)."""
         return float(self.arm.dt)
-
-    @property
-    def batch_shape(self) -> tuple[int, ...]:
-        return tuple(self.contact.shape[:-1])
-
-    @property
-    def num_steps(self) -> int:
-        return int(self.contact.shape[-1])
-
-    @property
-    def batched(self) -> bool:
-        return self.contact.ndim == 3
 
     # -- derived ----------------------------------------------------------------------
     def positions(self) -> torch.Tensor:
@@ -138,61 +129,18 @@ class ArmTrajectory:
         q_ref, qd_ref = self.controller.reference(self.arm, t)
         return q_ref.expand_as(self.q), qd_ref.expand_as(self.qd)
 
-    # -- slicing ----------------------------------------------------------------------
-    def drop(self, seconds: float) -> ArmTrajectory:
-        """The trajectory without its first ``seconds`` (samples with ``time >= seconds``)."""
-        return self.select(slice(start_index(seconds, self.dt, self.num_steps), None))
-
-    def select(self, index: slice) -> ArmTrajectory:
-        """Slice the time axis."""
-        return ArmTrajectory(
-            time=self.time[index],
-            q=self.q[..., index, :],
-            qd=self.qd[..., index, :],
-            contact=self.contact[..., index],
-            offset=self.offset,
-            arm=self.arm,
-            controller=self.controller,
-            meta=dict(self.meta),
-        )
-
-    def trial(self, *index: int) -> ArmTrajectory:
-        """One trial as an unbatched one-trial trajectory: ``trial(j)`` or ``trial(b, j)``."""
-        if len(index) != len(self.batch_shape):
-            raise ValueError(f"index needs {len(self.batch_shape)} integers, got {index}")
-        controller = self.controller
-        if self.batched and controller is not None:
-            controller = controller.replace(goal=float(controller.goal[index[0]]))
-        j = index[-1]
-        return ArmTrajectory(
-            time=self.time,
-            q=self.q[index][None],
-            qd=self.qd[index][None],
-            contact=self.contact[index][None],
-            offset=self.offset[j : j + 1],
-            arm=self.arm,
-            controller=controller,
-            meta=dict(self.meta),
-        )
+    def _reduced(self, row: int) -> dict[str, Any]:
+        if self.controller is None:
+            return {}
+        return {"controller": self.controller.replace(goal=float(self.controller.goal[row]))}
 
     # -- I/O --------------------------------------------------------------------------
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write an ``.npz`` file (no pickle) atomically; returns the path."""
-        path = Path(path)
-        header = {
+    def _header(self) -> dict[str, Any]:
+        return {
             "arm": self.arm.to_dict(),
             "controller": None if self.controller is None else self.controller.to_dict(),
             "meta": self.meta,
         }
-        arrays = {
-            "time": self.time.numpy(),
-            "q": self.q.numpy(),
-            "qd": self.qd.numpy(),
-            "contact": self.contact.numpy(),
-            "offset": self.offset.numpy(),
-            "header": np.array(json.dumps(header)),
-        }
-        return write_npz(path, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> ArmTrajectory:

@@ -30,8 +30,11 @@ signatures). :func:`check_body` also runs a tiny simulation and checks the shape
 
 The bodies: :class:`goalbayes.sim.arm.TwoLinkArm` implements the protocol itself;
 :class:`PendulumBody` presents the pendulum (:class:`~goalbayes.sim.body.Pendulum`, the
-energy controllers and :func:`~goalbayes.sim.simulator.simulate`) through it without
-changing a number.
+energy controllers and :func:`~goalbayes.sim.simulator.simulate_pendulum`) through it
+without changing a number.
+
+:func:`simulate` is the one entry point for every body: the pendulum itself, and any
+:class:`Body` (the arm, :class:`PendulumBody`, a body of one's own).
 
 A body of one's own needs nothing but these members. A point on a line relaxing toward its
 goal, stopped at a wall at ``x = 1`` (goals beyond it are infeasible)::
@@ -74,12 +77,13 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import torch
 
+from goalbayes._backends import BACKENDS, DEFAULT_BACKEND
 from goalbayes._validation import check_int, check_real
 from goalbayes.sim.body import EnergyController, Pendulum
-from goalbayes.sim.simulator import BACKENDS, simulate
+from goalbayes.sim.simulator import simulate_pendulum
 from goalbayes.sim.trajectory import Trajectory
 
-__all__ = ["Body", "PendulumBody", "check_body"]
+__all__ = ["Body", "PendulumBody", "check_body", "simulate"]
 
 
 @runtime_checkable
@@ -231,7 +235,7 @@ class PendulumBody:
     pendulum: Pendulum = field(default_factory=lambda: Pendulum(theta_min=math.pi / 8))
     dt: float = 0.01
     gain: float = 1.0
-    backend: str = "numba"
+    backend: str = DEFAULT_BACKEND
     goal_grid: tuple[float, float, int] = (0.0, 0.9, 19)
 
     goal_name: ClassVar[str] = "G"
@@ -277,7 +281,7 @@ class PendulumBody:
         drop: float = 0.0,
     ) -> Trajectory:
         """:func:`~goalbayes.sim.simulate` of this body, then :meth:`Trajectory.drop`."""
-        traj = simulate(
+        traj = simulate_pendulum(
             self.pendulum,
             controller,
             duration=duration,
@@ -292,3 +296,91 @@ class PendulumBody:
     def positions(self, traj: Trajectory) -> torch.Tensor:
         """``(*batch, T, 2)`` position of the mass, :meth:`Trajectory.positions`."""
         return traj.positions()
+
+
+def simulate(
+    body: Any,
+    controller: Any,
+    *,
+    duration: float = 60.0,
+    num_trials: int = 1,
+    seed: int = 0,
+    first_trial: int = 0,
+    drop: float = 0.0,
+    initial_state: tuple[Any, Any] | None = None,
+    dt: float | None = None,
+    backend: str | None = None,
+) -> Any:
+    """Simulate ``num_trials`` noisy trials of a (possibly batched) controller on any body.
+
+    Trial ``j`` of seed ``s`` is the same movement whatever the batch of goals, the number
+    of trials or the ``first_trial`` split (common random numbers, :class:`Body`).
+
+    Args:
+        body: A :class:`~goalbayes.sim.Pendulum` (any parameter may be a ``(B,)`` tensor),
+            or any :class:`Body`: :class:`~goalbayes.sim.TwoLinkArm`, :class:`PendulumBody`,
+            a body of one's own.
+        controller: The pendulum's :class:`~goalbayes.sim.EnergyController` or
+            :class:`~goalbayes.sim.ZeroController`; for a :class:`Body`, what its
+            ``controller(goal)`` returns (the arm: a
+            :class:`~goalbayes.sim.ReachController` or None for the free arm).
+        duration: Length of each run (s); ``round(duration / dt)`` samples from time 0.
+        num_trials: Trials per goal (>= 1).
+        seed: Non-negative integer; trial ``j`` draws from the stream of
+            ``(seed, first_trial + j)``.
+        first_trial: Index of the first trial (>= 0).
+        drop: Seconds removed from the start of each run (the transient, >= 0).
+        initial_state: The start (the pendulum's ``(theta, omega)``, the arm's
+            ``(q, q')``); None: the body's random start. Passed on to a :class:`Body`'s
+            ``simulate`` only when given.
+        dt: The pendulum's integration step (s; None: 0.01). A :class:`Body` has its own
+            ``dt``: None or that value.
+        backend: The pendulum's simulator backend (:data:`goalbayes.sim.BACKENDS`; None:
+            ``"numba"``). A :class:`Body` chooses its own (:class:`PendulumBody` has a
+            ``backend`` field): None.
+
+    Returns:
+        The body's trajectory (the pendulum's :class:`~goalbayes.sim.Trajectory`, the arm's
+        :class:`~goalbayes.sim.ArmTrajectory`); batch shape ``(B, num_trials)`` for a
+        batched controller or body and ``(num_trials,)`` otherwise.
+
+    Raises:
+        ValueError: naming the argument, for invalid arguments (see
+            :func:`~goalbayes.sim.simulator.simulate_pendulum` and the body's own
+            ``simulate``), a ``dt`` or ``backend`` given for a body that sets its own, or a
+            ``body`` that is neither a Pendulum nor a Body.
+    """
+    if isinstance(body, Pendulum):
+        drop = check_real("drop", drop, min=0.0)
+        traj = simulate_pendulum(
+            body,
+            controller,
+            duration=duration,
+            dt=0.01 if dt is None else dt,
+            num_trials=num_trials,
+            seed=seed,
+            initial_state=initial_state,
+            first_trial=first_trial,
+            backend=DEFAULT_BACKEND if backend is None else backend,
+        )
+        return traj.drop(drop) if drop > 0 else traj
+    if not isinstance(body, Body):
+        raise ValueError(
+            f"body must be a Pendulum or a goalbayes.sim.Body (e.g. TwoLinkArm), "
+            f"got {type(body).__name__}"
+        )
+    kind = type(body).__name__
+    if dt is not None and float(dt) != float(body.dt):
+        raise ValueError(f"dt: a {kind} simulates at its own dt={body.dt}; leave dt unset")
+    if backend is not None:
+        raise ValueError(f"backend applies to a Pendulum; a {kind} sets its own, leave it unset")
+    extra = {} if initial_state is None else {"initial_state": initial_state}
+    return body.simulate(
+        controller,
+        duration=duration,
+        num_trials=num_trials,
+        seed=seed,
+        first_trial=first_trial,
+        drop=drop,
+        **extra,
+    )

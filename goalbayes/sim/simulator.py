@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from goalbayes._backends import BACKENDS, DEFAULT_BACKEND
 from goalbayes._validation import check_choice, check_int
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Pendulum, _as_param
 from goalbayes.sim.dynamics import StepConstants, numba_kernel, step, step_constants
@@ -41,11 +42,10 @@ __all__ = [
     "NOISE_BLOCK",
     "check_step_size",
     "simulation_bytes",
-    "simulate",
+    "simulate_pendulum",
     "trial_generator",
 ]
 
-BACKENDS = ("eager", "compiled", "numba")
 COMPILE_CHUNK = 20
 NOISE_BLOCK = 1024
 
@@ -286,7 +286,7 @@ def _initial_state(initial_state, batch, size, n):
 
 
 # --------------------------------------------------------------------------- simulate
-def simulate(
+def simulate_pendulum(
     body: Pendulum,
     controller: Controller,
     *,
@@ -296,9 +296,10 @@ def simulate(
     seed: int = 0,
     initial_state: tuple[Any, Any] | None = None,
     first_trial: int = 0,
-    backend: str = "numba",
+    backend: str = DEFAULT_BACKEND,
 ) -> Trajectory:
-    """Simulate a grid of pendulums times ``num_trials`` noisy trials.
+    """Simulate a grid of pendulums times ``num_trials`` noisy trials (what
+    :func:`goalbayes.sim.simulate` runs for a :class:`Pendulum`).
 
     Args:
         body: The :class:`Pendulum`; any parameter may be a 1-D tensor of length B.
@@ -312,7 +313,7 @@ def simulate(
         initial_state: ``(theta, omega)``: scalars or tensors broadcastable to
             ``(num_trials,)`` (unbatched) or ``(B, num_trials)``. ``None`` draws the
             paper's start: ``omega = 0`` and ``theta`` uniform on ``+-[theta_min, pi)``.
-        first_trial: Index of the first trial; ``simulate(..., num_trials=5,
+        first_trial: Index of the first trial; ``simulate_pendulum(..., num_trials=5,
             first_trial=5)`` reproduces trials 5-9 of a 10-trial call exactly.
         backend: ``"numba"`` (default: the whole time loop in one compiled kernel,
             parallel over trajectories; about a second to compile once, cached on disk),
@@ -367,7 +368,7 @@ def simulate(
         theta0, omega0 = _initial_state(initial_state, batch, size, n)
 
     with torch.no_grad():
-        if backend == "numba":
+        if backend == DEFAULT_BACKEND:
             theta_h, omega_h, clamp_h = _integrate_numba(theta0, omega0, noise, p, dt, steps)
         else:
             eps = (noise.T[:, None, :] * p.noise_std[None]).contiguous()  # (steps-1, size, n)

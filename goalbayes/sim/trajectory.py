@@ -3,6 +3,12 @@
 A :class:`Trajectory` holds the angle, velocity and clamp flags of every trial of one call
 to :func:`goalbayes.sim.simulate` together with the body and controller that produced
 them. Units: seconds and radians.
+
+:class:`TrajectoryBase` holds what every body's trajectory does the same way (the arm's
+:class:`~goalbayes.sim.arm_trajectory.ArmTrajectory` too): its shape, cutting the time axis
+(:meth:`~TrajectoryBase.select`, :meth:`~TrajectoryBase.drop`), taking one trial
+(:meth:`~TrajectoryBase.trial`, index checked) and writing its ``.npz`` file
+(:meth:`~TrajectoryBase.save`).
 """
 
 from __future__ import annotations
@@ -14,9 +20,9 @@ import os
 import zipfile
 import zlib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Self
 
 import numpy as np
 import torch
@@ -26,11 +32,126 @@ from goalbayes._validation import check_int
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Param, Pendulum
 from goalbayes.sim.dynamics import energy, wrap_angle
 
-__all__ = ["Trajectory", "onsets", "one_trial", "read_npz", "start_index", "write_npz"]
+__all__ = [
+    "Trajectory",
+    "TrajectoryBase",
+    "onsets",
+    "one_trial",
+    "read_npz",
+    "start_index",
+    "write_npz",
+]
+
+
+class TrajectoryBase:
+    """What every body's trajectory shares: shape, time slicing, one trial, the file.
+
+    A subclass is a frozen dataclass with fields ``time`` (``(steps,)``), ``meta`` and its
+    per-sample arrays, and declares:
+
+    - ``SAMPLES``: ``{name: trailing}``, the arrays of shape ``(*batch, steps,
+      *trailing_axes)`` with ``trailing`` axes after the time axis; the first one gives the
+      batch shape;
+    - ``PER_TRIAL``: the arrays of shape ``(num_trials,)`` (one value per trial, kept by
+      :meth:`trial`, unchanged by :meth:`select`);
+    - :meth:`_reduced` (the body and controller fields of one grid row) and
+      :meth:`_header` (the JSON header of the file).
+
+    Shapes: ``batch = (B, num_trials)`` for a batched run and ``(num_trials,)`` otherwise.
+    """
+
+    SAMPLES: ClassVar[dict[str, int]] = {}
+    PER_TRIAL: ClassVar[tuple[str, ...]] = ()
+
+    time: torch.Tensor
+    meta: dict[str, Any]
+
+    # -- shape ---------------------------------------------------------------
+    def _first(self) -> tuple[torch.Tensor, int]:
+        name, trailing = next(iter(self.SAMPLES.items()))
+        return getattr(self, name), trailing
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """``(B, num_trials)`` or ``(num_trials,)``."""
+        x, trailing = self._first()
+        return tuple(x.shape[: x.ndim - 1 - trailing])
+
+    @property
+    def num_steps(self) -> int:
+        """Number of samples in time."""
+        x, trailing = self._first()
+        return int(x.shape[x.ndim - 1 - trailing])
+
+    @property
+    def num_trials(self) -> int:
+        """Trials per grid point (the last batch axis)."""
+        return int(self.batch_shape[-1])
+
+    @property
+    def batched(self) -> bool:
+        """True for a ``(B, num_trials, ...)`` grid of trajectories."""
+        return len(self.batch_shape) == 2
+
+    # -- slicing -------------------------------------------------------------
+    def drop(self, seconds: float) -> Self:
+        """The trajectory without its first ``seconds`` (samples with ``time >= seconds``)."""
+        return self.select(slice(start_index(seconds, self.dt, self.num_steps), None))
+
+    def select(self, index: slice) -> Self:
+        """Slice the time axis."""
+        cut = {
+            name: getattr(self, name)[(..., index, *([slice(None)] * trailing))]
+            for name, trailing in self.SAMPLES.items()
+        }
+        return replace(self, time=self.time[index], meta=dict(self.meta), **cut)
+
+    def trial(self, *index: int) -> Self:
+        """One trial (or one grid row) as an unbatched trajectory with a single trial.
+
+        ``traj.trial(j)`` for an unbatched run, ``traj.trial(b, j)`` for a batched one;
+        negative indices count from the end. The body and controller parameters are reduced
+        to grid point ``b``.
+
+        Raises:
+            ValueError: for the wrong number of indices or one out of range.
+        """
+        shape = self.batch_shape
+        if len(index) != len(shape):
+            raise ValueError(f"index needs {len(shape)} integers, got {index}")
+        index = tuple(
+            check_int(f"trial index {i}", k, min=-n, max=n - 1)
+            for i, (k, n) in enumerate(zip(index, shape, strict=True))
+        )
+        j = index[-1] % shape[-1]
+        one = {name: getattr(self, name)[index][None] for name in self.SAMPLES}
+        one.update({name: getattr(self, name)[j : j + 1] for name in self.PER_TRIAL})
+        reduced = self._reduced(index[0]) if self.batched else {}
+        return replace(self, meta=dict(self.meta), **one, **reduced)
+
+    def _reduced(self, row: int) -> dict[str, Any]:
+        """The fields (body, controller) of grid row ``row`` of a batched trajectory."""
+        return {}
+
+    # -- I/O -----------------------------------------------------------------
+    def _header(self) -> dict[str, Any]:
+        """The JSON header of the file: what :meth:`load` needs besides the arrays."""
+        raise NotImplementedError
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write an ``.npz`` file (no pickle) atomically; returns the path.
+
+        The file gets the permissions of an ordinary ``open()`` (``0666`` less the umask).
+        Its arrays: ``time``, the per-sample and per-trial arrays, and a JSON ``header``.
+        """
+        names = ("time", *self.SAMPLES, *self.PER_TRIAL)
+        arrays: dict[str, Any] = {name: getattr(self, name).numpy() for name in names}
+        arrays["header"] = np.array(json.dumps(self._header()))
+        return write_npz(Path(path), arrays)
 
 
 @dataclass(frozen=True, eq=False)
-class Trajectory:
+class Trajectory(TrajectoryBase):
     """Simulated states of one call to :func:`~goalbayes.sim.simulate`.
 
     Shapes: ``batch = (B, num_trials)`` for a batched call and ``(num_trials,)`` otherwise;
@@ -56,26 +177,7 @@ class Trajectory:
     dt: float
     meta: dict[str, Any] = field(default_factory=dict)
 
-    # -- shape ---------------------------------------------------------------
-    @property
-    def batch_shape(self) -> tuple[int, ...]:
-        """``(B, num_trials)`` or ``(num_trials,)``."""
-        return tuple(self.theta.shape[:-1])
-
-    @property
-    def num_steps(self) -> int:
-        """Number of samples in time."""
-        return int(self.theta.shape[-1])
-
-    @property
-    def num_trials(self) -> int:
-        """Trials per grid point (the last batch axis)."""
-        return int(self.theta.shape[-2])
-
-    @property
-    def batched(self) -> bool:
-        """True for a ``(B, num_trials, steps)`` grid of trajectories."""
-        return self.theta.ndim == 3
+    SAMPLES: ClassVar[dict[str, int]] = {"theta": 0, "omega": 0, "clamped": 0}
 
     def _bcast(self, value: Param) -> torch.Tensor:
         """A body parameter shaped to broadcast against ``theta``."""
@@ -116,76 +218,17 @@ class Trajectory:
         m, l_, g = (self._bcast(v) for v in (self.body.mass, self.body.length, self.body.gravity))
         return energy(self.theta, self.omega, m * g * l_, m * l_ * l_)
 
-    def drop(self, seconds: float) -> Trajectory:
-        """The trajectory without its first ``seconds`` (samples with ``time >= seconds``)."""
-        return self.select(slice(start_index(seconds, self.dt, self.num_steps), None))
-
-    def select(self, index: slice) -> Trajectory:
-        """Slice the time axis."""
-        return Trajectory(
-            time=self.time[index],
-            theta=self.theta[..., index],
-            omega=self.omega[..., index],
-            clamped=self.clamped[..., index],
-            body=self.body,
-            controller=self.controller,
-            dt=self.dt,
-            meta=dict(self.meta),
-        )
-
-    def trial(self, *index: int) -> Trajectory:
-        """One trial (or one grid row) as an unbatched trajectory with a single trial.
-
-        ``traj.trial(j)`` for an unbatched run, ``traj.trial(b, j)`` for a batched one.
-        The body and controller parameters are reduced to grid point ``b``.
-        """
-        if len(index) != len(self.batch_shape):
-            raise ValueError(f"index needs {len(self.batch_shape)} integers, got {index}")
-        for i, (k, n) in enumerate(zip(index, self.batch_shape, strict=True)):
-            check_int(f"trial index {i}", k, min=-n, max=n - 1)
-        body, controller = self.body, self.controller
-        if self.batched:
-            b = index[0]
-            body = body.pick(b)
-            controller = controller.pick(b)
-        sl = (*index, slice(None))
-        return Trajectory(
-            time=self.time,
-            theta=self.theta[sl][None],
-            omega=self.omega[sl][None],
-            clamped=self.clamped[sl][None],
-            body=body,
-            controller=controller,
-            dt=self.dt,
-            meta=dict(self.meta),
-        )
+    def _reduced(self, row: int) -> dict[str, Any]:
+        return {"body": self.body.pick(row), "controller": self.controller.pick(row)}
 
     # -- I/O -----------------------------------------------------------------
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write an ``.npz`` file (no pickle) atomically; returns the path.
-
-        The file gets the permissions of an ordinary ``open()`` (``0666`` less the umask).
-
-        Arrays ``time``, ``theta``, ``omega``, ``clamped`` and a JSON ``header`` with the
-        body, the controller, ``dt`` and ``meta``.
-        """
-        path = Path(path)
-        header = json.dumps(
-            {
-                "body": self.body.to_dict(),
-                "controller": self.controller.to_dict(),
-                "dt": self.dt,
-                "meta": self.meta,
-            }
-        )
-        arrays = {
-            "time": self.time.numpy(),
-            "theta": self.theta.numpy(),
-            "omega": self.omega.numpy(),
-            "clamped": self.clamped.numpy(),
-            "header": np.array(header),
+    def _header(self) -> dict[str, Any]:
+        return {
+            "body": self.body.to_dict(),
+            "controller": self.controller.to_dict(),
+            "dt": self.dt,
+            "meta": self.meta,
         }
-        return write_npz(path, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Trajectory:

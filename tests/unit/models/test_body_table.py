@@ -29,7 +29,6 @@ from goalbayes.sim import (
     ReachController,
     TwoLinkArm,
     simulate,
-    simulate_arm,
 )
 from goalbayes.symbols.method import DEFAULT
 
@@ -39,7 +38,7 @@ SMALL = {"num_trials": 2, "duration": 6.0, "transient": 1.0, "seed": 5}
 
 @pytest.fixture(scope="module")
 def arm_demo():
-    return simulate_arm(ARM, ReachController(goal=0.5), duration=7.0, seed=3, drop=1.0)
+    return simulate(ARM, ReachController(goal=0.5), duration=7.0, seed=3, drop=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +114,7 @@ def test_pendulum_body_table_equals_the_pendulum_builder():
 
 def test_precomputed_candidates_give_the_same_posterior(arm_demo, arm_post):
     goals = ARM.default_goals()
-    cand = simulate_arm(
+    cand = simulate(
         ARM, ReachController(goal=goals), duration=6.0, num_trials=2, seed=5, drop=1.0
     )
     post = infer_goal(arm_demo, body=ARM, candidates=ARM.positions(cand), **SMALL)
@@ -140,7 +139,7 @@ def test_refusals(arm_demo):
         infer_goal(arm_demo, body=ARM, grid={"G": [0.3, 0.5], "theta_min": [0.1]})
     with pytest.raises(ValueError, match="Pendulum or follow"):
         infer_goal(arm_demo, body=object())
-    two = simulate_arm(ARM, ReachController(goal=0.5), duration=2.0, num_trials=2, seed=3)
+    two = simulate(ARM, ReachController(goal=0.5), duration=2.0, num_trials=2, seed=3)
     with pytest.raises(ValueError, match="pass trial=N"):
         one_movement(two)
     assert torch.equal(one_movement(two, 1).q[0], two.q[1])

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from goalbayes.sim.arm import ArmTrajectory, ReachController, TwoLinkArm, simulate_arm
+from goalbayes.sim import ArmTrajectory, ReachController, TwoLinkArm, simulate
 from goalbayes.sim.arm_control import min_jerk_cycle
 from goalbayes.sim.protocol import Body, check_body
 
@@ -20,7 +20,7 @@ def _free_energy(duration: float) -> torch.Tensor:
     """Energy of the free, noise-free arm with gravity and no wall, from a swing at rest."""
     arm = TwoLinkArm(noise_std=0.0, wall_x=None, gravity=9.8, dt=0.01)
     q0 = torch.tensor([-math.pi / 2 + 0.8, 0.5], dtype=torch.float64)
-    tr = simulate_arm(arm, None, duration=duration, initial_state=(q0, torch.zeros(2)))
+    tr = simulate(arm, None, duration=duration, initial_state=(q0, torch.zeros(2)))
     return tr.energy()[0]
 
 
@@ -78,7 +78,7 @@ def demos() -> ArmTrajectory:
     """Goal-achieved (0.4) and goal-failed (0.5), default arm (noise 0.5 N m), 4 trials of
     20 s with the first 4 s dropped, seed 5."""
     ctrl = ReachController(goal=torch.tensor([ACHIEVED, FAILED]))
-    return simulate_arm(TwoLinkArm(), ctrl, duration=20.0, num_trials=4, seed=5, drop=4.0)
+    return simulate(TwoLinkArm(), ctrl, duration=20.0, num_trials=4, seed=5, drop=4.0)
 
 
 def test_goal_failed_hits_the_wall_on_every_reach(demos):
@@ -102,7 +102,7 @@ def test_hand_never_crosses_the_wall():
     # (seed 9): the hand stays at x <= wall_x + 1e-9 (measured: largest x - wall_x = 1.1e-16
     # over 1042 contact samples), and after every contact its x-velocity is not into the wall.
     arm = TwoLinkArm(noise_std=2.0)
-    tr = simulate_arm(arm, ReachController(goal=0.52), duration=10.0, num_trials=4, seed=9)
+    tr = simulate(arm, ReachController(goal=0.52), duration=10.0, num_trials=4, seed=9)
     hand_x = tr.positions()[..., 0]
     assert float(hand_x.max()) <= WALL + 1e-9
     assert tr.contact.sum() > 100
@@ -130,11 +130,11 @@ def test_batch_equals_loop():
     # Seed 7, 3 goals x 3 trials of 3 s, goal 0.5 touches the wall: bit-for-bit equal.
     goals = torch.tensor([0.35, 0.4, 0.5], dtype=torch.float64)
     arm = TwoLinkArm(noise_std=1.0)
-    batch = simulate_arm(arm, ReachController(goal=goals), duration=3.0, num_trials=3, seed=7)
+    batch = simulate(arm, ReachController(goal=goals), duration=3.0, num_trials=3, seed=7)
     assert batch.q.shape == (3, 3, 300, 2) and batch.positions().shape == (3, 3, 300, 4)
     assert batch.contact[2].any()
     for b, g in enumerate(goals.tolist()):
-        single = simulate_arm(arm, ReachController(goal=g), duration=3.0, num_trials=3, seed=7)
+        single = simulate(arm, ReachController(goal=g), duration=3.0, num_trials=3, seed=7)
         assert single.q.shape == (3, 300, 2)
         assert torch.equal(batch.q[b], single.q)
         assert torch.equal(batch.qd[b], single.qd)
@@ -143,25 +143,25 @@ def test_batch_equals_loop():
 
 def test_trial_is_the_same_whatever_the_split_and_length():
     arm, ctrl = TwoLinkArm(), ReachController(goal=0.5)
-    full = simulate_arm(arm, ctrl, duration=2.0, num_trials=5, seed=11)
-    part = simulate_arm(arm, ctrl, duration=2.0, num_trials=2, seed=11, first_trial=3)
+    full = simulate(arm, ctrl, duration=2.0, num_trials=5, seed=11)
+    part = simulate(arm, ctrl, duration=2.0, num_trials=2, seed=11, first_trial=3)
     assert torch.equal(full.q[3:], part.q)
-    short = simulate_arm(arm, ctrl, duration=1.0, num_trials=2, seed=11)
+    short = simulate(arm, ctrl, duration=1.0, num_trials=2, seed=11)
     assert torch.equal(short.q, full.q[:2, :100])
 
 
 def test_seeded_determinism():
     arm, ctrl = TwoLinkArm(), ReachController(goal=0.45)
-    a = simulate_arm(arm, ctrl, duration=1.0, num_trials=2, seed=3)
-    b = simulate_arm(arm, ctrl, duration=1.0, num_trials=2, seed=3)
-    c = simulate_arm(arm, ctrl, duration=1.0, num_trials=2, seed=4)
+    a = simulate(arm, ctrl, duration=1.0, num_trials=2, seed=3)
+    b = simulate(arm, ctrl, duration=1.0, num_trials=2, seed=3)
+    c = simulate(arm, ctrl, duration=1.0, num_trials=2, seed=4)
     assert torch.equal(a.q, b.q) and torch.equal(a.offset, b.offset)
     assert not torch.equal(a.q, c.q)
 
 
 def test_drop_trial_and_save_load(tmp_path):
     ctrl = ReachController(goal=torch.tensor([0.4, 0.5]))
-    tr = simulate_arm(TwoLinkArm(), ctrl, duration=2.0, num_trials=2, seed=1, drop=0.5)
+    tr = simulate(TwoLinkArm(), ctrl, duration=2.0, num_trials=2, seed=1, drop=0.5)
     assert tr.num_steps == 150 and float(tr.time[0]) == pytest.approx(0.5)
     one = tr.trial(1, 0)
     assert one.q.shape == (1, 150, 2) and one.controller.goal == 0.5
@@ -169,7 +169,7 @@ def test_drop_trial_and_save_load(tmp_path):
     back = ArmTrajectory.load(tr.save(tmp_path / "arm.npz"))
     assert torch.equal(back.q, tr.q) and torch.equal(back.contact, tr.contact)
     assert back.arm == tr.arm and back.controller == tr.controller and back.meta == tr.meta
-    free = simulate_arm(TwoLinkArm(), None, duration=0.2)
+    free = simulate(TwoLinkArm(), None, duration=0.2)
     assert ArmTrajectory.load(free.save(tmp_path / "free.npz")).controller is None
 
 
@@ -199,12 +199,12 @@ def test_arm_is_a_body():
         (lambda: ReachController(frequency=-1.0), "frequency"),
         (lambda: ReachController(damping=0.0), "damping"),
         (lambda: ReachController(home=True), "home"),
-        (lambda: simulate_arm(TwoLinkArm(), ReachController(0.7)), "goal"),  # out of reach
-        (lambda: simulate_arm(TwoLinkArm(), ReachController(), num_trials=0), "num_trials"),
-        (lambda: simulate_arm(TwoLinkArm(), ReachController(), seed=-1), "seed"),
-        (lambda: simulate_arm(TwoLinkArm(), ReachController(), duration=0.0), "duration"),
-        (lambda: simulate_arm(TwoLinkArm(), ReachController(), drop=-1.0), "drop"),
-        (lambda: simulate_arm(TwoLinkArm(), "reach"), "controller"),
+        (lambda: simulate(TwoLinkArm(), ReachController(0.7)), "goal"),  # out of reach
+        (lambda: simulate(TwoLinkArm(), ReachController(), num_trials=0), "num_trials"),
+        (lambda: simulate(TwoLinkArm(), ReachController(), seed=-1), "seed"),
+        (lambda: simulate(TwoLinkArm(), ReachController(), duration=0.0), "duration"),
+        (lambda: simulate(TwoLinkArm(), ReachController(), drop=-1.0), "drop"),
+        (lambda: simulate(TwoLinkArm(), "reach"), "controller"),
     ],
 )
 def test_invalid_parameters_name_the_parameter(make, name):
