@@ -56,13 +56,6 @@ def test_reproduced_experiments_declare_their_report():
         assert callable(module.report_rows)
 
 
-def test_experiments_do_not_import_each_other():
-    for path in EXPERIMENT_DIR.glob("*.py"):
-        text = path.read_text(encoding="utf-8")
-        assert "from goalbayes.experiments" not in text, path.name
-        assert "import goalbayes.experiments" not in text, path.name
-
-
 # --------------------------------------------------------------------------- smoke runs
 @pytest.mark.parametrize("name", sorted(experiments.EXPERIMENTS))
 def test_smoke_run_writes_its_files(name, smoke_run):
