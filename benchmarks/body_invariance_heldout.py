@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from goalbayes.experiments.completion_seeds import TARGET_MEDIAN_T, distribution, wilson_interval
+from goalbayes.experiments.completion_seeds import TARGET_MEDIAN_T, distribution
 from goalbayes.workflow import numpy_rng
+from goalbayes.workflow.report import pass_rate_interval
 
 CONDITIONS = ("same", "mass4", "length2")
 
@@ -50,7 +51,7 @@ def compare(baseline: dict, option: dict, resamples: int = 2000) -> list[dict]:
                 "method": method,
                 "n": len(t),
                 "correct": correct,
-                "wilson95": wilson_interval(correct, len(t)),
+                "wilson95": pass_rate_interval(correct, len(t)),
                 **distribution(t, rng, resamples),
             }
             rec["target_met"] = (

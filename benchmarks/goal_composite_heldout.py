@@ -33,9 +33,10 @@ import time
 
 import numpy as np
 
-from benchmarks.goal_targets_heldout import CANDIDATE_OFFSET, clopper_pearson, demonstration
+from benchmarks.goal_targets_heldout import CANDIDATE_OFFSET, demonstration
 from goalbayes.models.goal import build_likelihood_table, infer_goal, with_barrier
 from goalbayes.models.goal_table import default_goal_grid
+from goalbayes.workflow.report import pass_rate_interval
 
 MODELS = ("dof", "kinematic", "composite")
 FIRST_SEED = 20000
@@ -102,7 +103,7 @@ def summarise(rows: list[dict], theta_min: float) -> dict:
             block |= {
                 "failed_n": len(fail),
                 "failed_passed_p": k,
-                "failed_passed_p_ci90": clopper_pearson(k, len(fail)),
+                "failed_passed_p_ci90": pass_rate_interval(k, len(fail), 0.90),
                 "failed_p_infeasible_min": float(min(r["p_infeasible"] for r in fail)),
                 "failed_sd_min": float(min(r["sd"] for r in fail)),
                 "failed_sd_median": float(np.median([r["sd"] for r in fail])),

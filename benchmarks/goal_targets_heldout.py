@@ -28,23 +28,15 @@ import time
 from collections.abc import Iterable
 
 import numpy as np
-from scipy import stats
 
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.goal_table import resolve_method
 from goalbayes.sim import EnergyController, Pendulum, simulate
 from goalbayes.symbols import MethodConfig
+from goalbayes.workflow.report import pass_rate_interval
 
 CANDIDATE_OFFSET = 500000
 STABILITY_OFFSET = 600000
-
-
-def clopper_pearson(k: int, n: int, level: float = 0.90) -> tuple[float, float]:
-    """Exact binomial interval of ``k / n`` with coverage ``level``."""
-    a = (1 - level) / 2
-    lo = 0.0 if k == 0 else float(stats.beta.ppf(a, k, n - k + 1))
-    hi = 1.0 if k == n else float(stats.beta.ppf(1 - a, k + 1, n - k))
-    return lo, hi
 
 
 def demonstration(goal: float, theta_min: float, seed: int):
@@ -111,7 +103,7 @@ def run(
                 "passed": k,
                 "n": len(ps),
                 "pass_rate": k / len(ps),
-                "pass_rate_90ci": clopper_pearson(k, len(ps)),
+                "pass_rate_90ci": pass_rate_interval(k, len(ps), 0.90),
                 "tv_two_candidate_seeds": tvs,
                 "tv_max": max(tvs) if tvs else None,
                 "tv_median": float(np.median(tvs)) if tvs else None,

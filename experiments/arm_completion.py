@@ -62,6 +62,7 @@ from goalbayes.workflow import (
     report,
     script_main,
 )
+from goalbayes.workflow.report import pass_rate_interval
 
 NAME = "arm_completion"
 DESCRIPTION = "Arm Simulation II: DoF-dynamics likelihood and P(goal beyond the wall)"
@@ -221,18 +222,17 @@ def score_demo(config: Config, arm: TwoLinkArm, demo: Any, candidates: Any) -> d
 
 
 def pass_rate(values: Any, rule: tuple[str, float], confidence: float = 0.9) -> dict[str, Any]:
-    """How many values pass ``rule`` (``(">=" or "<=", threshold)``), with a Clopper-Pearson
-    interval of the pass rate."""
+    """How many values pass ``rule`` (``(">=" or "<=", threshold)``), with the Wilson
+    interval of the pass rate (:func:`~goalbayes.workflow.report.pass_rate_interval`)."""
     v = np.asarray(values, dtype=np.float64)
     op, threshold = rule
     k = int((v >= threshold).sum() if op == ">=" else (v <= threshold).sum())
     n = int(v.size)
-    ci = stats.binomtest(k, n).proportion_ci(confidence, method="exact") if n else None
     return {
         "passed": k,
         "n": n,
         "rate": k / n if n else float("nan"),
-        "ci": [float(ci.low), float(ci.high)] if ci is not None else None,
+        "ci": list(pass_rate_interval(k, n, confidence)) if n else None,
         "confidence": confidence,
         "rule": f"P(beyond wall) {op} {threshold:g}",
     }

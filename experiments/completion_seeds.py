@@ -18,7 +18,6 @@ bodies use the body-invariance measures by default (``body_invariance = "differe
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from collections.abc import Mapping, Sequence
 from numbers import Integral
@@ -30,6 +29,7 @@ from goalbayes._validation import interval
 from goalbayes.studies.completion import CONDITIONS, CompletionStudyConfig, completion_study
 from goalbayes.workflow import RunDir, numpy_rng, script_main
 from goalbayes.workflow.files import write_table
+from goalbayes.workflow.report import pass_rate_interval
 from goalbayes.workflow.timing import Timer
 
 NAME = "completion_seeds"
@@ -70,16 +70,6 @@ class Config(CompletionStudyConfig):
         return [self.seed + i for i in range(self.num_seeds)]
 
 
-def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """The Wilson score interval of a binomial proportion (95% by default)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
 def distribution(values: Sequence[float], rng: np.random.Generator, resamples: int) -> dict:
     """Median, quartiles, range and a percentile-bootstrap 95% interval of the median."""
     v = np.asarray(values, dtype=float)
@@ -108,7 +98,7 @@ def summarize_conditions(
             "correct_sign": correct,
             "num_seeds": len(t),
             "correct_sign_rate": correct / len(t),
-            "correct_sign_ci95": list(wilson_interval(correct, len(t))),
+            "correct_sign_ci95": list(pass_rate_interval(correct, len(t))),
             "t": dist,
             "t_values": t,
             "paper_t": PAPER_T[cond],

@@ -11,8 +11,9 @@ this machine (:data:`FIT_LIMITS`); a sweep expected to take longer than
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
+
+from goalbayes._memory import available_memory, gib
 
 __all__ = ["FIT_LIMITS", "available_memory", "check_fit_resources", "sweep_cost"]
 
@@ -28,18 +29,6 @@ FIT_LIMITS: dict[str, float] = {
     "seconds_per_update": 5e-8,
     "progress_seconds": 20.0,
 }
-
-
-def available_memory() -> float:
-    """Bytes of memory available now (Linux ``MemAvailable``; else free physical pages)."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return float(line.split()[1]) * 1024.0
-    except OSError:
-        pass
-    return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
 
 
 def format_duration(seconds: float) -> str:
@@ -143,7 +132,7 @@ def check_fit_resources(
     advice = f"{what}={feasible[-1]}" if feasible else f"no {what}"
     raise ValueError(
         f"fitting {tried[-1]} component(s) to {n_points} points needs about "
-        f"{memory / 1e9:.3g} GB and {format_duration(seconds)} (limits {budget / 1e9:.3g} GB, "
+        f"{gib(memory)} and {format_duration(seconds)} (limits {gib(budget)}, "
         f"{format_duration(limit)}): {advice} fits on these points, or at most {points} "
         f"points with {what}={tried[-1]}"
     )

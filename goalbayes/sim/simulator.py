@@ -25,13 +25,13 @@ arrays would not fit in memory (docs/design.md §2).
 from __future__ import annotations
 
 import math
-import os
 from typing import Any
 
 import numpy as np
 import torch
 
 from goalbayes._backends import BACKENDS, DEFAULT_BACKEND
+from goalbayes._memory import available_memory, gib
 from goalbayes._validation import check_choice, check_int
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Pendulum, _as_param
 from goalbayes.sim.dynamics import StepConstants, numba_kernel, step, step_constants
@@ -239,11 +239,8 @@ def simulation_bytes(batch: int, num_trials: int, steps: int) -> int:
 
 
 def _memory_limit() -> int:
-    """Half of the machine's physical memory (bytes), the most one simulation may take."""
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
-        return 4 << 30
+    """Half of the memory available now (bytes), the most one simulation may take."""
+    return available_memory() // 2
 
 
 def _check_size(batch: int, num_trials: int, steps: int, dt: float) -> None:
@@ -260,8 +257,8 @@ def _check_size(batch: int, num_trials: int, steps: int, dt: float) -> None:
         options.append(f"duration <= {fit_steps * dt:.3g} s")
     what = " or ".join(options) if options else "a smaller batch"
     raise ValueError(
-        f"simulate would need about {need / 2**30:.3g} GiB ({batch} x {num_trials} trials x "
-        f"{steps} steps) but at most {limit / 2**30:.3g} GiB may be used here; {what} would fit"
+        f"simulate would need about {gib(need)} ({batch} x {num_trials} trials x "
+        f"{steps} steps) but at most {gib(limit)} may be used here; {what} would fit"
     )
 
 

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from typing import Any
 
+from goalbayes._memory import available_memory, gib
 from goalbayes.workflow.config import ConfigError
 
 __all__ = [
@@ -71,22 +71,6 @@ class Workload:
     samples: int = 0
 
 
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (``MemAvailable``; physical memory
-    where that is unknown)."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
-        return 8 << 30
-
-
 def _num(config: Any, *names: str) -> float | None:
     for name in names:
         value = getattr(config, name, None)
@@ -131,10 +115,6 @@ def estimate(config: Any) -> Workload:
     )
 
 
-def _gib(n: float) -> str:
-    return f"{n / 2**30:.1f} GiB"
-
-
 def check_budget(config: Any, *, memory: int | None = None) -> Workload:
     """Refuse a config that cannot fit this machine.
 
@@ -175,7 +155,7 @@ def check_budget(config: Any, *, memory: int | None = None) -> Workload:
         fit = dt * work.peak_bytes / (0.8 * memory)
         raise ConfigError(
             f"one simulation of {work.steps_per_trial:,} steps x {work.trials_per_cell} trials "
-            f"needs about {_gib(work.peak_bytes)}, more than the {_gib(memory)} available; "
+            f"needs about {gib(work.peak_bytes)}, more than the {gib(memory)} available; "
             f"use dt >= {fit:.3g} or shorter durations"
         )
     if work.simulated_steps > MAX_SIMULATED_STEPS:

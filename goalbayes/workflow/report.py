@@ -36,6 +36,7 @@ __all__ = [
     "fmt_t",
     "lookup",
     "paper_experiments",
+    "pass_rate_interval",
     "summary_rows",
     "write_report",
 ]
@@ -43,6 +44,20 @@ __all__ = [
 #: One row of a report table: ``(quantity, paper, ours)``.
 Row = tuple[str, str, str]
 NA = "n/a"
+
+
+def pass_rate_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of a pass rate ``k / n``: SciPy's
+    ``binomtest(k, n).proportion_ci(confidence, method="wilson")``; ``(0, 1)`` when
+    ``n == 0``. The one interval every experiment and benchmark reports for a rate over
+    seeds.
+    """
+    if n == 0:
+        return (0.0, 1.0)
+    from scipy.stats import binomtest
+
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
 def paper_experiments(registry: Iterable[str]) -> list[str]:

@@ -45,9 +45,10 @@ def test_completion_smoke_summary(smoke_run):
     assert demos["goal_failed"][0]["mimic_sign"] == 1.0
     assert demos["goal_achieved"][0]["mimic_sign"] == -1.0
     assert demos["goal_failed"][0]["prob_infeasible"] >= 0.95
-    # the pass counts and their 90 % Clopper-Pearson intervals (one seed: 1/1 is [0.05, 1])
+    # the pass counts and their 90 % Wilson intervals (one seed: 1/1 is [1 / (1 + z^2), 1],
+    # z = 1.6449, by hand 0.2699)
     rec = summary["targets"]["goal_failed"]
-    assert (rec["passed"], rec["n"]) == (1, 1) and rec["ci"][0] == pytest.approx(0.05)
+    assert (rec["passed"], rec["n"]) == (1, 1) and rec["ci"][0] == pytest.approx(0.2699, abs=1e-4)
     assert summary["method"]["embedding_lags"] == arm_completion.Config().lags
     # MaxEnt IRL on the reach coordinate's tiles (the model ends at the wall's column):
     # it converges and its reward maximum is a tile of the model, never past the wall.

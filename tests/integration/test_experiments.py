@@ -201,11 +201,12 @@ def test_completion_seeds(smoke_run):
 
 
 def test_wilson_interval_by_hand():
-    from goalbayes.experiments.completion_seeds import wilson_interval
+    from goalbayes.workflow.report import pass_rate_interval
 
-    lo, hi = wilson_interval(19, 20)
+    lo, hi = pass_rate_interval(19, 20)  # the Wilson formula by hand: 0.7639, 0.9911
     assert lo == pytest.approx(0.7639, abs=1e-3) and hi == pytest.approx(0.9911, abs=1e-3)
-    assert wilson_interval(0, 5)[0] == 0.0 and wilson_interval(5, 5)[1] == 1.0
+    assert pass_rate_interval(0, 5)[0] == 0.0 and pass_rate_interval(5, 5)[1] == 1.0
+    assert pass_rate_interval(0, 0) == (0.0, 1.0)
 
 
 def test_fig13_irl(smoke_run):
