@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from goalbayes._backends import DEFAULT_BACKEND
 from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.features import delay_embed, one_swing
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
@@ -317,7 +318,7 @@ def simulate_candidates(
     transient: float = 10.0,
     dt: float = 0.01,
     common_random_numbers: bool = True,
-    backend: str = "numba",
+    backend: str = DEFAULT_BACKEND,
 ) -> Trajectory:
     """The imitator's mental simulations: ``num_trials`` actions for each goal.
 
