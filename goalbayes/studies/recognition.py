@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from goalbayes._backends import DEFAULT_BACKEND, REFERENCE_BACKEND
-from goalbayes._validation import interval, one_of
+from goalbayes._validation import interval, one_of, validate_params
 from goalbayes.recognition import (
     FEATURES,
     DensityClassifier,
@@ -41,6 +41,7 @@ from goalbayes.workflow.seeds import child_seed
 __all__ = [
     "CLASSES",
     "METHOD",
+    "METHOD_CONSTRAINTS",
     "METHOD_KEYS",
     "SPLITS",
     "RecognitionConfig",
@@ -79,24 +80,36 @@ METHOD_KEYS: dict[str, type] = {
 METHOD: MethodConfig = DEFAULT.replace(n_neighbors=3, embedding_lags=20)
 
 
+#: Declared constraints of the method settings (:data:`METHOD_KEYS` but ``common_units``).
+METHOD_CONSTRAINTS: dict[str, Any] = {
+    "noise_std": interval(Real, 0, None, closed="left"),
+    "n_neighbors": interval(Integral, 1, None, closed="left"),
+    "lags": interval(Integral, 1, None, closed="left"),
+    "theiler": interval(Integral, 0, None, closed="left"),
+    "scale": one_of("rms", "none"),
+}
+
+
 def check_method(
     *, noise_std: float, n_neighbors: int, lags: int, theiler: int, scale: str, where: str = ""
 ) -> None:
-    """Range checks of the method settings; ``where`` prefixes the message.
+    """Check method settings against :data:`METHOD_CONSTRAINTS`; ``where`` prefixes the
+    message.
 
     Raises:
         ConfigError: naming the offending setting.
     """
-    if not (math.isfinite(noise_std) and noise_std >= 0):
-        raise ConfigError(f"{where}noise_std must be finite and >= 0, got {noise_std}")
-    if n_neighbors < 1:
-        raise ConfigError(f"{where}n_neighbors must be >= 1, got {n_neighbors}")
-    if lags < 1:
-        raise ConfigError(f"{where}lags must be >= 1, got {lags}")
-    if theiler < 0:
-        raise ConfigError(f"{where}theiler must be >= 0, got {theiler}")
-    if scale not in ("rms", "none"):
-        raise ConfigError(f"{where}scale must be 'rms' or 'none', got {scale!r}")
+    values = {
+        "noise_std": noise_std,
+        "n_neighbors": n_neighbors,
+        "lags": lags,
+        "theiler": theiler,
+        "scale": scale,
+    }
+    try:
+        validate_params(values, METHOD_CONSTRAINTS, caller=where.rstrip(": ") or None)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,6 +136,7 @@ class RecognitionConfig(DemonstrationConfig):
     """
 
     _parameter_constraints: ClassVar[Mapping[str, Any]] = {
+        **METHOD_CONSTRAINTS,
         "theta_min": interval(Real, 0, math.pi, closed="neither"),
         "replicates": interval(Integral, 1, None, closed="left"),
         "max_components": interval(Integral, 1, None, closed="left"),
@@ -146,7 +160,6 @@ class RecognitionConfig(DemonstrationConfig):
 
     def validate(self) -> None:
         super().validate()
-        check_method(**{k: getattr(self, k) for k in METHOD_KEYS if k != "common_units"})
         kept = self.samples_per_action
         w = int(round(self.spectrum_window / self.dt))
         if not 4 <= w <= kept:
