@@ -76,25 +76,72 @@ def npz_bytes(arrays: Mapping[str, Any]) -> bytes:
     return buf.getvalue()
 
 
-def read_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz`` file, read without pickle.
+def read_npz(
+    path: str | os.PathLike, names: tuple[str, ...] | None = None, *, what: str = "NPZ file"
+) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` archive, read without unpickling anything: the one reader
+    of every ``.npz`` the package opens (trajectories, a user's series, the cache, a run's
+    cells).
+
+    Args:
+        path: The file.
+        names: Arrays that must be present (only these are read); None reads them all.
+        what: How the file is named in messages (``"trajectory file"``, ...).
+
+    Returns:
+        ``{name: array}``.
 
     Raises:
-        ValueError: The file is not a readable ``.npz`` of plain arrays (truncated, not a
-            zip archive, a single ``.npy``, pickled objects).
-        OSError: The file cannot be opened.
+        ValueError: one line naming the file, for a missing path, a directory, a ``.npy``
+            array, a text or other file instead of an archive, an empty, truncated or
+            corrupt archive, a missing array, or an array stored as pickled objects.
     """
     import zipfile
+    import zlib
 
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: is a directory, not a {what}")
+    if not path.is_file():
+        raise ValueError(f"{path}: no such file")
     with open(path, "rb") as fh:
         magic = fh.read(4)
+    if magic == b"\x93NUM":
+        raise ValueError(f"{path}: a single .npy array, not an .npz archive of named arrays")
+    if not magic:
+        raise ValueError(f"{path}: empty, not an NPZ archive")
     if magic not in (b"PK\x03\x04", b"PK\x05\x06"):
-        kind = "a single .npy array" if magic == b"\x93NUM" else "empty" if not magic else None
-        detail = f" ({kind})" if kind else ""
-        raise ValueError(f"{path} is not an .npz archive{detail}")
+        raise ValueError(f"{path}: not an NPZ archive (text or other binary content)")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
-    except (zipfile.BadZipFile, EOFError, KeyError, ValueError) as exc:
-        reason = "it holds pickled objects" if "pickle" in str(exc) else str(exc)
-        raise ValueError(f"{path} is not a readable .npz archive ({reason})") from None
+        data = np.load(path, allow_pickle=False)
+    except ValueError:  # numpy tried to unpickle
+        raise ValueError(f"{path}: not an NPZ archive (text or other binary content)") from None
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path}: not a valid NPZ archive ({_one_line(exc)})") from None
+    try:
+        with data:
+            wanted = tuple(data.files) if names is None else tuple(names)
+            missing = [k for k in wanted if k not in data.files]
+            if missing:
+                raise ValueError(
+                    f"{path}: not a {what} (missing array(s) {', '.join(missing)}; "
+                    f"need {', '.join(wanted)})"
+                )
+            out = {k: data[k] for k in wanted}
+    except ValueError as exc:
+        if str(exc).startswith(str(path)):
+            raise
+        reason = "it holds pickled objects" if "pickle" in str(exc) else _one_line(exc)
+        raise ValueError(f"{path}: unreadable array ({reason})") from None
+    except (OSError, EOFError, zipfile.BadZipFile, KeyError, zlib.error) as exc:
+        raise ValueError(
+            f"{path}: truncated or corrupt, not a readable NPZ archive ({_one_line(exc)})"
+        ) from None
+    for k, v in out.items():
+        if not isinstance(v, np.ndarray):  # numpy hands back the raw bytes of a non-.npy member
+            raise ValueError(f"{path}: member {k} is not a .npy array")
+    return out
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__

@@ -17,8 +17,6 @@ import io
 import json
 import math
 import os
-import zipfile
-import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -27,7 +25,7 @@ from typing import Any, ClassVar, Self
 import numpy as np
 import torch
 
-from goalbayes._files import atomic_write_bytes
+from goalbayes._files import atomic_write_bytes, read_npz
 from goalbayes._validation import check_int
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Param, Pendulum
 from goalbayes.sim.dynamics import energy, wrap_angle
@@ -352,55 +350,6 @@ def one_trial(
         raise ValueError(f"trial must be in [0, {count}) for this {what}, got {trial}")
     index = np.unravel_index(int(trial), traj.batch_shape)
     return traj.trial(*(int(i) for i in index))
-
-
-def read_npz(path: Path, names: tuple[str, ...], *, what: str = "NPZ file") -> dict:
-    """The named arrays of an ``.npz`` archive, read without unpickling anything.
-
-    Args:
-        path: The file.
-        names: Arrays that must be present.
-        what: How the file is named in messages.
-
-    Returns:
-        ``{name: array}`` for ``names``.
-
-    Raises:
-        ValueError: one line naming the file, for a missing path, a directory, a ``.npy``
-            array or a text file instead of an archive, a truncated or corrupt archive, a
-            missing array, or an array stored as pickled objects.
-    """
-    if path.is_dir():
-        raise ValueError(f"{path}: is a directory, not a {what}")
-    if not path.is_file():
-        raise ValueError(f"{path}: no such file")
-    try:
-        data = np.load(path, allow_pickle=False)
-    except ValueError:  # numpy tried to unpickle: neither .npz nor .npy
-        raise ValueError(f"{path}: not an NPZ archive (text or other binary content)") from None
-    except (OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{path}: not a valid NPZ archive ({_one_line(exc)})") from None
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise ValueError(f"{path}: a single .npy array, not an NPZ archive of named arrays")
-    try:
-        with data:
-            missing = [k for k in names if k not in data.files]
-            if missing:
-                raise ValueError(
-                    f"{path}: not a {what} (missing array(s) {', '.join(missing)}; "
-                    f"need {', '.join(names)})"
-                )
-            out = {k: data[k] for k in names}
-    except ValueError as exc:
-        if str(exc).startswith(str(path)):
-            raise
-        raise ValueError(f"{path}: unreadable array ({_one_line(exc)})") from None
-    except (OSError, EOFError, zipfile.BadZipFile, KeyError, zlib.error) as exc:
-        raise ValueError(f"{path}: truncated or corrupt NPZ archive ({_one_line(exc)})") from None
-    for k, v in out.items():
-        if not isinstance(v, np.ndarray):  # numpy hands back the raw bytes of a non-.npy member
-            raise ValueError(f"{path}: member {k} is not a .npy array")
-    return out
 
 
 def write_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> Path:
