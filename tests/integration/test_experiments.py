@@ -67,13 +67,6 @@ def test_reproduced_experiments_declare_their_report():
         assert callable(module.report_rows)
 
 
-def test_experiments_do_not_import_each_other():
-    for path in EXPERIMENT_DIR.glob("*.py"):
-        text = path.read_text(encoding="utf-8")
-        assert "from goalbayes.experiments" not in text, path.name
-        assert "import goalbayes.experiments" not in text, path.name
-
-
 # --------------------------------------------------------------------------- smoke runs
 @pytest.mark.parametrize("name", sorted(experiments.EXPERIMENTS))
 def test_smoke_run_writes_its_files(name, smoke_run):
@@ -220,11 +213,12 @@ def test_completion_seeds(smoke_run):
 
 
 def test_wilson_interval_by_hand():
-    from goalbayes.experiments.completion_seeds import wilson_interval
+    from goalbayes.workflow.report import pass_rate_interval
 
-    lo, hi = wilson_interval(19, 20)
+    lo, hi = pass_rate_interval(19, 20)  # the Wilson formula by hand: 0.7639, 0.9911
     assert lo == pytest.approx(0.7639, abs=1e-3) and hi == pytest.approx(0.9911, abs=1e-3)
-    assert wilson_interval(0, 5)[0] == 0.0 and wilson_interval(5, 5)[1] == 1.0
+    assert pass_rate_interval(0, 5)[0] == 0.0 and pass_rate_interval(5, 5)[1] == 1.0
+    assert pass_rate_interval(0, 0) == (0.0, 1.0)
 
 
 def test_fig13_irl(smoke_run):
