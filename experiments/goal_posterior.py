@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from goalbayes.models.settings import GoalEngineConfig
+from goalbayes.names import ENGINES
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 
 if TYPE_CHECKING:
@@ -82,8 +83,8 @@ class Config(GoalEngineConfig):
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.observed_trial is not None and self.observed_trial < 0:
             raise ConfigError(f"observed_trial must be >= 0, got {self.observed_trial}")
-        if self.engine not in ("grid", "svi", "importance"):
-            raise ConfigError(f"engine must be grid, svi or importance, got {self.engine!r}")
+        if self.engine not in ENGINES:
+            raise ConfigError(f"engine must be one of {', '.join(ENGINES)}, got {self.engine!r}")
         if self.observed_path is not None:
             from goalbayes.sim.io import load_series
 

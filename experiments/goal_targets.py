@@ -17,6 +17,7 @@ import sys
 import numpy as np
 
 from goalbayes.models.settings import GoalEngineConfig
+from goalbayes.names import ENGINES
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 
 NAME = "goal_targets"
@@ -54,9 +55,9 @@ class Config(GoalEngineConfig):
         super().validate()
         if self.num_seeds < 1:
             raise ConfigError("num_seeds must be >= 1")
-        bad = sorted(set(self.engines) - {"grid", "importance", "svi"})
+        bad = sorted(set(self.engines) - set(ENGINES))
         if bad or "grid" not in self.engines:
-            raise ConfigError(f"engines must include grid and be among grid/importance/svi: {bad}")
+            raise ConfigError(f"engines must include grid and be among {'/'.join(ENGINES)}: {bad}")
 
 
 def main(config: Config, run: RunDir) -> dict:

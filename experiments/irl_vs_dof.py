@@ -6,8 +6,9 @@ with theta_min = pi/8, both models give a grid posterior over G (0, 0.05, ..., 0
 * the DoF model (:func:`goalbayes.models.goal.infer_goal`, grid engine, its default
   tempering), which scores the demonstration's swings under each goal's simulated
   symbol dynamics;
-* Bayesian IRL (:func:`goalbayes.models.irl.irl_goal_posterior`): a goal-peaked reward
-  and a Boltzmann-rational policy likelihood of the observed (tile, torque) pairs.
+* Bayesian IRL (``infer_goal(demo, model="irl")``, :mod:`goalbayes.models.irl`): a
+  goal-peaked reward and a Boltzmann-rational policy likelihood of the observed (tile,
+  torque) pairs.
 
 The table gives P(G < theta_min | demo) and the posterior mean of each; the figure shows
 both posteriors per demonstration.
@@ -21,7 +22,6 @@ import sys
 import numpy as np
 
 from goalbayes.models.goal import infer_goal
-from goalbayes.models.irl import irl_goal_posterior
 from goalbayes.models.settings import GoalGridConfig
 from goalbayes.symbols import DEFAULT, MethodConfig
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
@@ -92,21 +92,22 @@ def main(config: Config, run: RunDir) -> dict:
         for c, s in enumerate(config.demo_seeds):
             demo = config.demonstration(goal, child_seed(config.seed, kind, s))
             dof = infer_goal(demo, grid=grid, seed=s, method=config.method())
-            irl = irl_goal_posterior(demo, grid, tiles=(config.irl_tiles, config.irl_tiles), seed=s)
+            tiles = (config.irl_tiles, config.irl_tiles)
+            irl = infer_goal(demo, model="irl", grid=grid, tiles=tiles, seed=s)
             rec = {
                 "demonstration": kind,
                 "demo_seed": s,
                 "dof_p_below": dof.prob_below(tm),
                 "dof_mean": dof.mean(),
                 "irl_p_below": irl.prob_below(tm),
-                "irl_mean": irl.mean,
+                "irl_mean": irl.mean(),
             }
             records.append(rec)
             rows.append(list(rec.values()))
             ax = axes[r, c]
             g_values, dof_probs = dof.marginal("G")
             ax.plot(g_values, dof_probs, "o-", ms=3, label="DoF model")
-            ax.plot(grid, irl.probs, "s-", ms=3, label="Bayesian IRL")
+            ax.plot(*irl.marginal("G"), "s-", ms=3, label="Bayesian IRL")
             ax.axvline(tm, ls="--", c="k", lw=0.8, label="bound theta_min")
             ax.set(
                 title=f"{kind.replace('_', '-')} demo, seed {s}",

@@ -24,6 +24,8 @@ _LAZY = {
     "ReachController": "goalbayes.sim",
     "TwoLinkArm": "goalbayes.sim",
     "infer_goal": "goalbayes.models.goal",
+    "GoalPosterior": "goalbayes.inference",
+    "load_series": "goalbayes.sim.io",
 }
 
 
@@ -44,12 +46,14 @@ def __dir__() -> list[str]:
 __all__ = [
     "Body",
     "EnergyController",
+    "GoalPosterior",
     "Pendulum",
     "ReachController",
     "Trajectory",
     "TwoLinkArm",
     "ZeroController",
     "infer_goal",
+    "load_series",
     "simulate",
     "__version__",
 ]

@@ -31,23 +31,26 @@ family parameterised by a goal angle ``G``::
   the control torque averaged over the following ``every`` steps, rounded to the nearest
   action level (:func:`goalbayes.irl.observed_state_actions`).
 
-The posterior is exact: every latent is a finite grid. :func:`irl_posterior` (what
-``infer_goal(demo, model="irl")`` runs) enumerates the Pyro program :func:`irl_model_grid`,
-whose factor sits in the observation plate (one term per state-action pair, for exact LOO),
-and returns the one posterior class of every model,
-:class:`~goalbayes.inference.GoalPosterior`. :func:`irl_goal_posterior` sums the table of
-log-likelihoods directly and :func:`enumerated_goal_posterior` enumerates
-:func:`bayesian_irl_model`: two independent routes to the same numbers (tested), kept for
-callers of the older :class:`IRLGoalPosterior`.
+The posterior is exact: every latent is a finite grid. ``infer_goal(demo, model="irl")``
+(the registry's declaration, :mod:`goalbayes.models.registry`, with :func:`irl_inputs`)
+enumerates the Pyro program :func:`irl_model_grid`, whose factor sits in the observation
+plate (one term per state-action pair, for exact LOO), and returns the one posterior class
+of every model, :class:`~goalbayes.inference.GoalPosterior`.
+
+Deprecated (a ``FutureWarning``; use ``infer_goal(demo, model="irl")``):
+:func:`irl_goal_posterior`, which sums the table of log-likelihoods directly into the older
+:class:`IRLGoalPosterior`, and :func:`enumerated_goal_posterior`, which enumerates
+:func:`bayesian_irl_model`; both remain independent routes to the same numbers (tested).
 
 Pure: no I/O; imports only the engine.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyro
@@ -58,7 +61,7 @@ from pyro.infer import config_enumerate
 from pyro.ops.indexing import Vindex
 
 from goalbayes._validation import check_real
-from goalbayes.inference import OBS_PLATE, GoalPosterior, enumerate_posterior
+from goalbayes.inference import OBS_PLATE
 from goalbayes.irl import (
     TabularMDP,
     TileCoding,
@@ -66,7 +69,12 @@ from goalbayes.irl import (
     demonstration_mdp,
     observed_state_actions,
 )
+from goalbayes.models.inputs import InfeasibleGoals, ModelInputs, Request, goal_axes
+from goalbayes.models.priors import check_prior, grid_prior_probs
 from goalbayes.sim import Trajectory
+
+if TYPE_CHECKING:
+    from goalbayes.models.registry import GoalModel
 
 __all__ = [
     "DEFAULT_ACTION_PRIOR",
@@ -79,8 +87,8 @@ __all__ = [
     "goal_log_likelihood",
     "goal_reward",
     "irl_goal_posterior",
+    "irl_inputs",
     "irl_model_grid",
-    "irl_posterior",
     "pairs_log_likelihood",
     "policy_log_probs",
 ]
@@ -96,6 +104,14 @@ DEFAULT_ACTION_PRIOR: tuple[float, ...] = (0.0,) + tuple(
 
 
 # --------------------------------------------------------------------------- helpers
+def _deprecated(name: str) -> None:
+    warnings.warn(
+        f"{name} is deprecated; use goalbayes.infer_goal(demo, model='irl'), a GoalPosterior",
+        FutureWarning,
+        stacklevel=3,
+    )
+
+
 def _grid(name: str, values: Any, *, positive: bool = False) -> np.ndarray:
     v = np.atleast_1d(np.asarray(values, dtype=np.float64))
     if v.ndim != 1 or v.size == 0 or not np.isfinite(v).all():
@@ -402,54 +418,46 @@ def irl_model_grid(evidence: IRLEvidence, priors: Mapping[str, torch.Tensor]) ->
         pyro.factor("policy_likelihood", Vindex(table)[(*idx, torch.arange(n))])
 
 
-def irl_posterior(
-    trajectory: Trajectory,
-    grid: Any = DEFAULT_GRID,
-    *,
-    prior: Any = None,
-    seed: int = 0,
-    **kwargs: Any,
-) -> GoalPosterior:
-    """The Bayesian-IRL posterior as a :class:`~goalbayes.inference.GoalPosterior`.
+def irl_inputs(spec: GoalModel, req: Request) -> ModelInputs:
+    """The IRL model's inputs for :func:`~goalbayes.models.goal.infer_goal` (``model="irl"``).
 
-    Exact enumeration of :func:`irl_model_grid` (the same numbers as
-    :func:`irl_goal_posterior`); atoms are the ``(G, rationality, action_prior)`` grid,
-    the target ``G``; ``prob_infeasible()`` is ``P(G < theta_min)`` of the demonstration's
-    body; per-pair log-likelihoods for exact LOO.
-
-    Args:
-        trajectory: A one-trial demonstration with its control torque.
-        grid: ``(K,)`` candidate goals.
-        prior: ``(K,)`` prior probabilities over ``grid`` (default uniform).
-        seed: Seed of the MDP's simulated transitions.
-        **kwargs: Passed to :func:`goal_log_likelihood`.
+    The evidence is :func:`goal_log_likelihood` of the demonstration with the per-pair
+    table (``req.options`` go there; its ``seed``, the MDP's simulated transitions,
+    defaults to ``req.seed``); the program :func:`irl_model_grid` has the axes ``G`` (the
+    target, ``req.prior`` on ``req.grid``), ``rationality`` and ``action_prior`` (uniform);
+    ``prob_infeasible()`` is ``P(G < theta_min)`` of the demonstration's body.
     """
-    kwargs.setdefault("seed", seed)
-    ev = goal_log_likelihood(trajectory, grid, pointwise=True, **kwargs)
-    uniform = {
+    req.refuse(spec.name, "table", "body")
+    if isinstance(req.grid, Mapping) and set(req.grid) - {"G"}:
+        raise ValueError("model 'irl' has only the latent axis G")
+    g = goal_axes(req.grid, req.prior)["G"]
+    p = None if req.prior is None else grid_prior_probs(check_prior(req.prior, "G", g), "G", g)
+    options = dict(req.options)
+    options.setdefault("seed", req.seed)
+    ev = goal_log_likelihood(req.demonstration, g, pointwise=True, **options)
+    priors = {
+        "G": torch.as_tensor(_prior(p, ev.grid.size)),
         "rationality": torch.full((ev.rationality.size,), 1.0 / ev.rationality.size),
         "action_prior": torch.full((ev.action_prior.size,), 1.0 / ev.action_prior.size),
     }
-    priors = {"G": torch.as_tensor(_prior(prior, ev.grid.size)), **uniform}
-    post = enumerate_posterior(irl_model_grid, ev, priors, target="G")
-    tm = ev.theta_min
-    post.infeasible = lambda v: np.asarray(v["G"]) < tm - 1e-9
-    post.observed = {"states": ev.states, "actions": ev.actions}
-    post.settings.update(
-        {"model": "irl", "observation_site": "policy_likelihood", "num_pairs": ev.num_pairs}
-        | {"theta_min": tm, "sweeps": ev.sweeps}
+    return ModelInputs(
+        args=(ev, priors),
+        observed={"states": ev.states, "actions": ev.actions},
+        infeasible=InfeasibleGoals(req.demonstration.body),
+        settings={"num_pairs": ev.num_pairs, "theta_min": ev.theta_min, "sweeps": ev.sweeps},
+        constant_data={"grid_G": ev.grid},
     )
-    post.constant_data["grid_G"] = ev.grid
-    return post
 
 
 def enumerated_goal_posterior(evidence: IRLEvidence, prior: Any = None) -> np.ndarray:
     """The posterior over the goal grid by Pyro's parallel enumeration of
-    :func:`bayesian_irl_model` (an independent route to :func:`irl_goal_posterior`).
+    :func:`bayesian_irl_model` (an independent route to :func:`irl_goal_posterior`;
+    deprecated, a ``FutureWarning``: use ``infer_goal(demo, model="irl")``).
 
     Returns:
         ``(K,)`` normalised posterior probabilities.
     """
+    _deprecated("enumerated_goal_posterior")
     model = config_enumerate(bayesian_irl_model, "parallel")
     tr = poutine.trace(poutine.enum(model, first_available_dim=-1)).get_trace(evidence, prior)
     tr.compute_log_prob()
@@ -464,8 +472,10 @@ def enumerated_goal_posterior(evidence: IRLEvidence, prior: Any = None) -> np.nd
 # --------------------------------------------------------------------------- posterior
 @dataclass(frozen=True, eq=False)
 class IRLGoalPosterior:
-    """Normalised posterior over the goal grid (the direct summation's result; new code
-    uses :func:`irl_posterior`, a :class:`~goalbayes.inference.GoalPosterior`).
+    """Normalised posterior over the goal grid (the direct summation's result).
+
+    Deprecated with :func:`irl_goal_posterior`: ``infer_goal(demo, model="irl")`` returns the
+    same posterior as a :class:`~goalbayes.inference.GoalPosterior`.
 
     Attributes:
         grid: ``(K,)`` candidate goals.
@@ -525,7 +535,11 @@ def irl_goal_posterior(
     evidence: IRLEvidence | None = None,
     **kwargs: Any,
 ) -> IRLGoalPosterior:
-    """Bayesian-IRL posterior over the goal grid, by exact summation.
+    """Bayesian-IRL posterior over the goal grid, by exact summation (deprecated).
+
+    Emits a ``FutureWarning``: use ``infer_goal(trajectory, model="irl", grid=grid)``, a
+    :class:`~goalbayes.inference.GoalPosterior` (``prob_below(theta_min)``, ``mean()``,
+    ``marginal("G")`` for ``probs``).
 
     ``p(G | D) propto p(G) * mean_{beta, lambda} prod_k pi_{G, beta, lambda}(a_k | s_k)``
     (uniform priors on the nuisance grids).
@@ -542,6 +556,7 @@ def irl_goal_posterior(
     Returns:
         A :class:`IRLGoalPosterior`; ``.probs`` is the normalised posterior over the grid.
     """
+    _deprecated("irl_goal_posterior")
     if evidence is None:
         if trajectory is None:
             raise ValueError("give a trajectory or an evidence table")

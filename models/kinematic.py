@@ -20,7 +20,9 @@ clamped turning point, so the kinematic likelihood is flat there.
 
 The composite model has both observed sites (``"transitions"`` of the DoF model and
 ``"hit"`` / ``"apex"``) inside the one swing plate, so the posterior is near G when the
-goal was achieved and "beyond the barrier, exact value unknown" when it failed.
+goal was achieved and "beyond the barrier, exact value unknown" when it failed. Both
+programs are in :mod:`goalbayes.models.programs`; this module holds the turning-point
+table they read (and the likelihood table builds), so it imports no table module.
 
 Pure: no I/O.
 """
@@ -35,7 +37,6 @@ import pyro
 import pyro.distributions as dist
 import torch
 from pyro import poutine
-from pyro.ops.indexing import Vindex
 
 from goalbayes.features import bottom_passages
 from goalbayes.models.interpolation import multilinear
@@ -44,11 +45,8 @@ from goalbayes.sim import Trajectory, wrap_angle
 __all__ = [
     "HIT_TOLERANCE",
     "KinematicTable",
-    "composite_model",
-    "composite_model_grid",
-    "kinematic_model",
-    "kinematic_model_grid",
     "kinematic_table",
+    "observe_turning_points",
     "turning_points",
 ]
 
@@ -151,54 +149,17 @@ def kinematic_table(
     return KinematicTable(q, mu, sd, apex, hit)
 
 
-def _observe_kinematic(kin: KinematicTable, q, mu, sd) -> None:
+def observe_turning_points(kin: KinematicTable, q, mu, sd) -> None:
+    """The observed sites ``"hit"`` (Bernoulli) and ``"apex"`` (Normal, masked where the
+    swing hit the barrier), to be called inside the swing plate.
+
+    Args:
+        kin: The turning-point table (the demonstration's apexes and hits).
+        q, mu, sd: The hit probability and the non-hit apex location and scale, each of
+            the plate's batch shape.
+    """
     hit = torch.as_tensor(kin.hit)
     apex = torch.as_tensor(kin.apex, dtype=DTYPE)
     pyro.sample("hit", dist.Bernoulli(probs=q), obs=hit.to(DTYPE))
     with poutine.mask(mask=~hit):
         pyro.sample("apex", dist.Normal(mu, sd), obs=apex)
-
-
-def kinematic_model_grid(table, priors) -> None:
-    """Grid kinematic model: enumerated axes, ``"hit"`` and ``"apex"`` in the swing plate."""
-    from goalbayes.models.goal_table import grid_sites
-
-    idx = grid_sites(table, priors)
-    kin = table.kinematic
-    arrays = [torch.as_tensor(a, dtype=DTYPE) for a in (kin.hit_prob, kin.mu, kin.sd)]
-    with pyro.plate("observations", table.n_obs), poutine.scale(scale=table.tempering):
-        _observe_kinematic(kin, *(Vindex(a)[tuple(idx)] for a in arrays))
-
-
-def kinematic_model(table, priors) -> None:
-    """Continuous kinematic model (interpolated turning-point table)."""
-    values = {name: pyro.sample(name, priors[name]) for name in table.axes}
-    q, mu, sd = table.kinematic.at(values, table.axes)
-    with pyro.plate("observations", table.n_obs), poutine.scale(scale=table.tempering):
-        _observe_kinematic(table.kinematic, q, mu, sd)
-
-
-def composite_model_grid(table, priors) -> None:
-    """DoF and kinematic observations of the same swings, one enumerated program."""
-    from goalbayes.models.goal_table import grid_sites, observe_transitions
-
-    idx = grid_sites(table, priors)
-    kin = table.kinematic
-    arrays = [torch.as_tensor(a, dtype=DTYPE) for a in (kin.hit_prob, kin.mu, kin.sd)]
-    conc = Vindex(torch.as_tensor(table.concentration, dtype=DTYPE))[tuple(idx)]
-    observe_transitions(table, conc, extra=lambda: _observe_kinematic(
-        kin, *(Vindex(a)[tuple(idx)] for a in arrays)
-    ))  # fmt: skip
-
-
-def composite_model(table, priors) -> None:
-    """Continuous composite model."""
-    from goalbayes.models.goal_table import observe_transitions
-
-    values = {name: pyro.sample(name, priors[name]) for name in table.axes}
-    q, mu, sd = table.kinematic.at(values, table.axes)
-    observe_transitions(
-        table,
-        table.interpolate(values),
-        extra=lambda: _observe_kinematic(table.kinematic, q, mu, sd),
-    )

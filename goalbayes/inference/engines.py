@@ -1,7 +1,10 @@
 """Inference engines that take any Pyro model (docs/design.md §1-2).
 
-Each engine returns a :class:`~goalbayes.inference.posterior.GoalPosterior`, a weighted set
-of atoms over the latent sites, with the per-observation log-likelihood of every atom:
+Each engine finds a weighted set of atoms over the latent sites, with the per-observation
+log-likelihood of every atom (an :class:`~goalbayes.inference.posterior.EngineResult`);
+:func:`run_engine` runs one by name (:data:`goalbayes.names.ENGINES`), the one dispatch of
+``infer_goal``. The functions below return the result as a
+:class:`~goalbayes.inference.posterior.GoalPosterior` (``GoalPosterior.from_engine``):
 
 * :func:`enumerate_posterior` -- exact marginalisation over discrete latent sites by Pyro
   parallel enumeration (``poutine.enum``): every enumerated site is one axis, the joint
@@ -39,18 +42,22 @@ from pyro.infer.importance import vectorized_importance_weights
 from pyro.poutine.util import site_is_subsample
 from tqdm.auto import tqdm
 
-from goalbayes._validation import check_int, check_real
-from goalbayes.inference.posterior import GoalPosterior
+from goalbayes._validation import check_choice, check_int, check_real
+from goalbayes.inference.posterior import EngineResult, GoalPosterior
+from goalbayes.names import ENGINES
 
 __all__ = [
     "OBS_PLATE",
     "enumerate_posterior",
     "enumeration_marginals",
     "importance_posterior",
+    "run_engine",
     "svi_posterior",
 ]
 
 OBS_PLATE = "observations"
+#: SVI's default ClippedAdam learning rate and ELBO particles per step.
+SVI_LR, SVI_PARTICLES = 0.05, 16
 
 
 # --------------------------------------------------------------------------- helpers
@@ -105,6 +112,11 @@ def enumerate_posterior(
         A grid :class:`GoalPosterior`: atoms are all grid combinations (C order over the
         sites in program order), with exact log evidence.
     """
+    return GoalPosterior.from_engine(_enumerate(model, args, kwargs, target))
+
+
+def _enumerate(model: Callable, args: tuple, kwargs: dict, target: str | None) -> EngineResult:
+    """The grid engine's :class:`EngineResult` (see :func:`enumerate_posterior`)."""
     nest = _max_plate_nesting(model, args, kwargs)
     enum_model = poutine.enum(config_enumerate(model, "parallel"), first_available_dim=-(nest + 1))
     tr = poutine.trace(enum_model).get_trace(*args, **kwargs)
@@ -181,7 +193,7 @@ def enumerate_posterior(
     mesh = np.meshgrid(*grids, indexing="ij")
     values = {n: m.reshape(-1) for n, m in zip(latent, mesh, strict=True)}
     pri = np.exp(log_prior - np.logaddexp.reduce(log_prior.reshape(-1))).reshape(-1)
-    return GoalPosterior(
+    return EngineResult(
         values=values,
         weights=weights / weights.sum(),
         log_lik=pw_np,
@@ -292,6 +304,13 @@ def importance_posterior(
         ValueError: if ``num_samples < 1``.
     """
     num_samples = check_int("num_samples", num_samples, min=1, caller="importance_posterior")
+    return GoalPosterior.from_engine(_importance(model, args, kwargs, num_samples, seed, target))
+
+
+def _importance(
+    model: Callable, args: tuple, kwargs: dict, num_samples: int, seed: int, target: str | None
+) -> EngineResult:
+    """The importance engine's :class:`EngineResult` (see :func:`importance_posterior`)."""
     nest = _max_plate_nesting(model, args, kwargs)
     latents = _latent_sites(model, args, kwargs)
     proposal = poutine.block(model, hide_fn=lambda site: site["is_observed"])
@@ -307,18 +326,18 @@ def importance_posterior(
     log_z = float(np.logaddexp.reduce(logw) - np.log(num_samples))
     w = np.exp(logw - logw.max())
     w = w / w.sum()
-    return _draws_posterior(
+    return _draws_result(
         model, args, kwargs, model_tr, values, w, seed,
         engine="importance", target=target, log_evidence=log_z, ess=float(1.0 / np.sum(w**2)),
         settings={"num_samples": num_samples, "proposal": "prior"},
     )  # fmt: skip
 
 
-def _draws_posterior(model, args, kwargs, tr, values, weights, seed, **fields) -> GoalPosterior:
-    """A posterior of ``S`` draws: per-observation terms from ``tr``, ``S`` prior draws."""
+def _draws_result(model, args, kwargs, tr, values, weights, seed, **fields) -> EngineResult:
+    """``S`` weighted draws: per-observation terms from ``tr``, ``S`` prior draws."""
     n = len(weights)
     pointwise, per_site = _pointwise(tr, n)
-    return GoalPosterior(
+    return EngineResult(
         values=values,
         weights=weights,
         log_lik=pointwise,
@@ -333,8 +352,8 @@ def svi_posterior(
     model: Callable,
     *args: Any,
     num_steps: int = 600,
-    lr: float = 0.05,
-    num_particles: int = 16,
+    lr: float = SVI_LR,
+    num_particles: int = SVI_PARTICLES,
     num_samples: int = 2000,
     seed: int = 0,
     target: str | None = None,
@@ -369,6 +388,24 @@ def svi_posterior(
     num_particles = check_int("num_particles", num_particles, min=1, caller="svi_posterior")
     num_samples = check_int("num_samples", num_samples, min=1, caller="svi_posterior")
     lr = check_real("lr", lr, min=0.0, closed="neither", caller="svi_posterior")
+    return GoalPosterior.from_engine(
+        _svi(model, args, kwargs, num_steps, lr, num_particles, num_samples, seed, target, progress)
+    )
+
+
+def _svi(
+    model: Callable,
+    args: tuple,
+    kwargs: dict,
+    num_steps: int,
+    lr: float,
+    num_particles: int,
+    num_samples: int,
+    seed: int,
+    target: str | None,
+    progress: bool,
+) -> EngineResult:
+    """The SVI engine's :class:`EngineResult` (see :func:`svi_posterior`)."""
     nest = _max_plate_nesting(model, args, kwargs)
     latents = _latent_sites(model, args, kwargs)
 
@@ -394,7 +431,7 @@ def svi_posterior(
     tr = _conditioned_trace(model, draws, num_samples, nest, args, kwargs)
     values = {k: draws[k].reshape(num_samples).numpy().astype(np.float64) for k in latents}
     w = np.full(num_samples, 1.0 / num_samples)
-    return _draws_posterior(
+    return _draws_result(
         model,
         args,
         kwargs,
@@ -412,4 +449,49 @@ def svi_posterior(
             "guide": "AutoNormal",
             "estimator": "reparameterised Trace_ELBO",
         },
+    )
+
+
+# --------------------------------------------------------------------------- dispatch
+def run_engine(
+    engine: str,
+    model: Callable,
+    args: tuple = (),
+    kwargs: dict[str, Any] | None = None,
+    *,
+    target: str | None = None,
+    num_samples: int = 2000,
+    num_steps: int = 600,
+    seed: int = 0,
+) -> EngineResult:
+    """Run the engine named ``engine`` on ``model(*args, **kwargs)``: the one dispatch.
+
+    Args:
+        engine: One of :data:`goalbayes.names.ENGINES`: ``"grid"``
+            (:func:`enumerate_posterior`), ``"svi"`` (:func:`svi_posterior`, its default
+            learning rate and particles) or ``"importance"`` (:func:`importance_posterior`).
+        model: A Pyro model with an observation plate (discrete latents for ``"grid"``).
+        args, kwargs: The model's arguments.
+        target: The main latent (default: the model's first latent site).
+        num_samples: Draws of the sampling engines (>= 1; unused by the grid).
+        num_steps: SVI optimisation steps (>= 1).
+        seed: Seed of the sampling engines.
+
+    Returns:
+        The engine's :class:`~goalbayes.inference.posterior.EngineResult`; make it a
+        posterior with :meth:`GoalPosterior.from_engine`.
+
+    Raises:
+        ValueError: for an unknown engine or a count below 1.
+    """
+    check_choice("engine", engine, ENGINES, caller="run_engine")
+    kwargs = dict(kwargs or {})
+    if engine == "grid":
+        return _enumerate(model, args, kwargs, target)
+    num_samples = check_int("num_samples", num_samples, min=1, caller="run_engine")
+    if engine == "importance":
+        return _importance(model, args, kwargs, num_samples, seed, target)
+    num_steps = check_int("num_steps", num_steps, min=1, caller="run_engine")
+    return _svi(
+        model, args, kwargs, num_steps, SVI_LR, SVI_PARTICLES, num_samples, seed, target, False
     )

@@ -6,20 +6,31 @@ with self-normalised importance weights (``"importance"``) or guide draws with e
 weights (``"svi"``). Every atom carries its per-observation log-likelihood, which is what
 leave-one-out and model comparison need (:mod:`goalbayes.diagnostics`).
 
+An engine returns what it found as an :class:`EngineResult`; :meth:`GoalPosterior
+.from_engine` joins it with what the model knows (its observed data, predictive simulator,
+infeasible region, settings) into the complete posterior, the one way one is assembled. A
+posterior is frozen: nothing is patched onto it after construction.
+
 Pure: no I/O; imports no model or experiment.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-__all__ = ["GoalPosterior", "Posterior", "weighted_hdi"]
+from goalbayes.names import ENGINES
 
-ENGINE_NAMES = ("grid", "svi", "importance")
+__all__ = ["EngineResult", "GoalPosterior", "weighted_hdi"]
+
+#: ``values -> (S,)`` bool: the atoms whose goal lies in the body's infeasible region.
+Infeasible = Callable[[Mapping[str, np.ndarray]], np.ndarray]
+#: ``(draws, seed) -> {name: (n, ...) array}``: observables simulated at latent draws.
+Predictive = Callable[[Mapping[str, np.ndarray], int], dict[str, np.ndarray]]
 
 
 def weighted_hdi(
@@ -71,9 +82,34 @@ def _check_weights(weights: Any, name: str) -> np.ndarray:
     return w / total
 
 
-@dataclass
+@dataclass(frozen=True)
+class EngineResult:
+    """What an inference engine found: weighted atoms and their log-likelihoods.
+
+    The fields of the same names of :class:`GoalPosterior` (see there); an engine knows
+    nothing of the model's observed data, predictive simulator or infeasible region, which
+    :meth:`GoalPosterior.from_engine` adds.
+    """
+
+    values: dict[str, np.ndarray]
+    weights: np.ndarray
+    log_lik: np.ndarray
+    site_log_lik: dict[str, np.ndarray]
+    prior_values: dict[str, np.ndarray]
+    prior_weights: np.ndarray
+    engine: str
+    target: str | None = None
+    log_evidence: float = float("nan")
+    ess: float = float("nan")
+    constant_data: dict[str, Any] = field(default_factory=dict)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
 class GoalPosterior:
     """A posterior as weighted atoms over named latents (one class for every model).
+
+    Frozen: build it with :meth:`from_engine` (or the constructor), complete, in one step.
 
     Attributes:
         values: ``name -> (S,)`` atom values (grid points, or samples).
@@ -114,44 +150,99 @@ class GoalPosterior:
     ess: float = float("nan")
     constant_data: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
-    infeasible: Callable[[Mapping[str, np.ndarray]], np.ndarray] | None = None
-    predictive: Callable[[Mapping[str, np.ndarray], int], dict[str, np.ndarray]] | None = None
+    infeasible: Infeasible | None = None
+    predictive: Predictive | None = None
     observed: dict[str, np.ndarray] = field(default_factory=dict)
     site_log_lik: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.engine not in ENGINE_NAMES:
-            raise ValueError(f"engine must be one of {ENGINE_NAMES}, got {self.engine!r}")
+        def put(name: str, value: Any) -> None:  # frozen: the checked value, set once here
+            object.__setattr__(self, name, value)
+
+        if self.engine not in ENGINES:
+            raise ValueError(f"engine must be one of {ENGINES}, got {self.engine!r}")
         if not self.values:
             raise ValueError("a posterior needs at least one latent")
-        self.weights = _check_weights(self.weights, "posterior weights")
-        self.prior_weights = _check_weights(self.prior_weights, "prior weights")
-        self.values = {
-            k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in self.values.items()
-        }
+        put("weights", _check_weights(self.weights, "posterior weights"))
+        put("prior_weights", _check_weights(self.prior_weights, "prior weights"))
+        put(
+            "values",
+            {k: np.asarray(v, dtype=np.float64).reshape(-1) for k, v in self.values.items()},
+        )
         for k, v in self.values.items():
             if v.shape != self.weights.shape:
                 raise ValueError(f"latent {k!r} has {v.size} atoms but {self.weights.size} weights")
-        self.log_lik = np.asarray(self.log_lik, dtype=np.float64)
+        put("log_lik", np.asarray(self.log_lik, dtype=np.float64))
         if self.log_lik.ndim != 2 or self.log_lik.shape[0] != self.weights.size:
             raise ValueError(
                 f"log_lik must be (atoms, observations) = ({self.weights.size}, n_obs), "
                 f"got {self.log_lik.shape}"
             )
-        self.site_log_lik = {
-            k: np.asarray(v, dtype=np.float64) for k, v in self.site_log_lik.items()
-        }
+        put(
+            "site_log_lik",
+            {k: np.asarray(v, dtype=np.float64) for k, v in self.site_log_lik.items()},
+        )
         for k, v in self.site_log_lik.items():
             if v.shape != self.log_lik.shape:
                 raise ValueError(
                     f"site_log_lik[{k!r}] has shape {v.shape}, not {self.log_lik.shape}"
                 )
         if self.target is None:
-            self.target = next(iter(self.values))
+            put("target", next(iter(self.values)))
         if self.target not in self.values:
             raise ValueError(f"target {self.target!r} is not a latent; have {self.names}")
         if np.isnan(self.ess):
-            self.ess = self.effective_atoms
+            put("ess", self.effective_atoms)
+
+    @classmethod
+    def from_engine(
+        cls,
+        result: EngineResult,
+        *,
+        site_log_lik: Mapping[str, np.ndarray] | None = None,
+        observed: Mapping[str, np.ndarray] | None = None,
+        predictive: Predictive | None = None,
+        infeasible: Infeasible | None = None,
+        settings: Mapping[str, Any] | None = None,
+        constant_data: Mapping[str, Any] | None = None,
+    ) -> GoalPosterior:
+        """The complete posterior: an engine's atoms and what the model knows of them.
+
+        Args:
+            result: The engine's :class:`EngineResult`.
+            site_log_lik: ``site -> (S, n_obs)`` per-observation terms that replace the
+                engine's (e.g. a grid model's exact leave-one-out terms); :attr:`log_lik`
+                is then their sum. ``None``: the engine's terms.
+            observed: The observed values of the predictive variables.
+            predictive: The predictive simulator (see :attr:`predictive`).
+            infeasible: The infeasible-region predicate (see :attr:`infeasible`).
+            settings: Added to (and overriding) the engine's settings.
+            constant_data: Added to the engine's constant data.
+
+        Returns:
+            A :class:`GoalPosterior`.
+        """
+        log_lik, sites = result.log_lik, result.site_log_lik
+        if site_log_lik is not None:
+            sites = dict(site_log_lik)
+            log_lik = sum(sites.values())
+        return cls(
+            values=result.values,
+            weights=result.weights,
+            log_lik=log_lik,
+            prior_values=result.prior_values,
+            prior_weights=result.prior_weights,
+            engine=result.engine,
+            target=result.target,
+            log_evidence=result.log_evidence,
+            ess=result.ess,
+            constant_data={**result.constant_data, **(constant_data or {})},
+            settings={**result.settings, **(settings or {})},
+            infeasible=infeasible,
+            predictive=predictive,
+            observed=dict(observed or {}),
+            site_log_lik=sites,
+        )
 
     # ------------------------------------------------------------------ basics
     @property
@@ -310,4 +401,12 @@ class GoalPosterior:
         return to_inference_data(self, **kwargs)
 
 
-Posterior = GoalPosterior
+def __getattr__(name: str) -> Any:
+    if name == "Posterior":  # the old name, kept one release with a warning
+        warnings.warn(
+            "goalbayes.inference.Posterior is deprecated; use goalbayes.GoalPosterior",
+            FutureWarning,
+            stacklevel=2,
+        )
+        return GoalPosterior
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

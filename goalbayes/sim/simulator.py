@@ -32,6 +32,7 @@ import numpy as np
 import torch
 
 from goalbayes._validation import check_choice, check_int
+from goalbayes.names import BACKENDS
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Pendulum, _as_param
 from goalbayes.sim.dynamics import StepConstants, numba_kernel, step, step_constants
 from goalbayes.sim.trajectory import Trajectory
@@ -45,7 +46,6 @@ __all__ = [
     "trial_generator",
 ]
 
-BACKENDS = ("eager", "compiled", "numba")
 COMPILE_CHUNK = 20
 NOISE_BLOCK = 1024
 

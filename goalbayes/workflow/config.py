@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from goalbayes.names import BACKENDS
 from goalbayes.workflow.files import to_jsonable
 
 __all__ = [
@@ -255,8 +256,8 @@ class DemonstrationConfig(ExperimentConfig):
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.dt <= 0 or self.duration <= self.transient:
             raise ConfigError("need dt > 0 and 0 <= transient < duration")
-        if self.backend not in ("eager", "numba", "compiled"):
-            raise ConfigError(f"backend must be eager, numba or compiled, got {self.backend!r}")
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
 
     @property
     def goal_failed(self) -> float:

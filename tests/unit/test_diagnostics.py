@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -122,8 +123,7 @@ def test_sbc_of_an_exact_posterior_is_uniform():
 
 
 def test_exact_loo_needs_grid():
-    post = posterior()
-    post.engine = "svi"
+    post = dataclasses.replace(posterior(), engine="svi")  # a posterior is frozen
     with pytest.raises(ValueError, match="grid"):
         exact_loo(post)
 

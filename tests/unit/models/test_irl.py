@@ -15,6 +15,9 @@ from goalbayes.models import irl as birl
 from goalbayes.sim import EnergyController, Pendulum, simulate
 
 PI8 = math.pi / 8
+# irl_goal_posterior and enumerated_goal_posterior are deprecated (test_registry.py checks
+# their warnings); here they are independent routes to the numbers infer_goal's must equal
+pytestmark = pytest.mark.filterwarnings("ignore:.*is deprecated:FutureWarning")
 
 
 @pytest.fixture(scope="module")

@@ -86,7 +86,8 @@ def test_irl_model_through_goal_posterior(achieved):
     demo, _ = achieved
     grid = [0.0, 0.2, 0.4, 0.6, 0.8]
     post = infer_goal(demo, model="irl", grid=grid, **IRL_FAST)
-    old = birl.irl_goal_posterior(demo, grid, **IRL_FAST)
+    with pytest.warns(FutureWarning, match="deprecated"):  # the old route, kept as a check
+        old = birl.irl_goal_posterior(demo, grid, **IRL_FAST)
     g, p = post.marginal("G")
     np.testing.assert_allclose(g, grid)
     np.testing.assert_allclose(p, old.probs, atol=1e-10)
