@@ -23,33 +23,30 @@ numerical stack (torch, Pyro, arviz) loads when a command needs it, so ``--help`
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import importlib
 import os
 import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
 from goalbayes._validation import check_int, check_real
+from goalbayes.names import ENGINES
 from goalbayes.workflow.config import ConfigError, load_config, toml_from_config
 from goalbayes.workflow.files import FIGURE_FORMATS
 from goalbayes.workflow.runner import HEADLINE_ROWS, execute, print_result
 
 #: The experiment ``goalbayes demo`` runs.
 DEMO_EXPERIMENT = "goal_posterior"
-#: The module ``goalbayes infer`` runs (an experiment with an observation-path field).
-INFER_MODULE = "goalbayes.experiments.goal_posterior"
-#: Config fields of :data:`INFER_MODULE` that ``infer``'s path sets (first match wins).
-INFER_PATH_FIELDS = ("observed_path", "observation_path", "data_path", "path")
-#: ``infer`` option -> config fields it sets (first one the config has).
-INFER_OPTIONS: dict[str, tuple[str, ...]] = {
-    "theta_min": ("theta_min",),
-    "engine": ("engine",),
-    "noise_std": ("noise_std",),
-    "mass": ("observed_mass", "demo_mass", "mass"),
-    "length": ("observed_length", "demo_length", "length"),
-    "dt": ("dt",),
-    "trial": ("trial", "observed_trial"),
+#: The experiment ``goalbayes infer`` runs, and its config field that the path sets.
+INFER_EXPERIMENT, INFER_PATH_FIELD = "goal_posterior", "observed_path"
+#: ``infer`` option -> the config field of :data:`INFER_EXPERIMENT` it sets.
+INFER_OPTIONS: dict[str, str] = {
+    "theta_min": "theta_min",
+    "engine": "engine",
+    "noise_std": "noise_std",
+    "mass": "observed_mass",
+    "length": "observed_length",
+    "dt": "dt",
+    "trial": "observed_trial",
 }
 #: Columns of ``compare``'s table a user reads, in this order.
 COMPARE_COLUMNS = ("elpd_loo", "elpd_diff", "weight", "se", "dse", "warning")
@@ -168,10 +165,10 @@ def _run_module(module, cfg, args: argparse.Namespace, out, executor=None) -> tu
     )
 
 
-def _print_result(run, summary: dict, module=None) -> None:
+def _print_result(run, summary: dict, module) -> None:
     """Print the run's headline numbers and where its files are (see
     :func:`goalbayes.workflow.runner.print_result`)."""
-    print_result(run, summary, module if module is not None else "", limit=HEADLINE_ROWS)
+    print_result(run, summary, module, limit=HEADLINE_ROWS)
 
 
 # --------------------------------------------------------------------------- commands
@@ -218,33 +215,16 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
 
 def _cmd_infer(args: argparse.Namespace) -> int:
-    try:
-        module = importlib.import_module(INFER_MODULE)
-    except ModuleNotFoundError as exc:
-        if exc.name and INFER_MODULE.startswith(exc.name):
-            raise CliError(
-                f"goalbayes infer needs {INFER_MODULE}, which is not available yet"
-            ) from None
-        raise
+    module = _module(INFER_EXPERIMENT)
     path = Path(args.path)
     if path.is_dir():
         raise CliError(f"data file {path} is a directory, not a file")
     if not path.is_file():
         raise CliError(f"data file {path} does not exist")
-    fields = {f.name for f in dataclasses.fields(module.Config)}
-    path_field = next((f for f in INFER_PATH_FIELDS if f in fields), None)
-    if path_field is None:
-        raise CliError(f"{INFER_MODULE}.Config has no observation-path field")
-    overrides: dict[str, Any] = {path_field: str(path)}
-    for option, candidates in INFER_OPTIONS.items():
-        value = getattr(args, option)
-        if value is None:
-            continue
-        field = next((f for f in candidates if f in fields), None)
-        if field is None:
-            flag = "--" + option.replace("_", "-")
-            raise CliError(f"{flag} is not supported by {INFER_MODULE} (no config field)")
-        overrides[field] = value
+    overrides: dict[str, Any] = {INFER_PATH_FIELD: str(path)}
+    for option, field in INFER_OPTIONS.items():
+        if getattr(args, option) is not None:
+            overrides[field] = getattr(args, option)
     cfg = _config(module, args, **overrides)
     run, summary = _run_module(module, cfg, args, args.out)
     _print_result(run, summary, module)
@@ -282,10 +262,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _compare_table(files: list[tuple[str, Path]]):
-    try:
-        import arviz as az
-    except ImportError:
-        raise CliError("goalbayes compare needs arviz (pip install arviz)") from None
+    import arviz as az
+
     models: dict[str, Any] = {}
     for label, f in files:
         if label in models:
@@ -432,9 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--trial", type=_nonnegative_int, metavar="N", help="which trial of a multi-trial file"
     )
-    p.add_argument(
-        "--engine", choices=("grid", "svi", "importance"), help="inference engine (default grid)"
-    )
+    p.add_argument("--engine", choices=ENGINES, help="inference engine (default grid)")
     run_options(p)
     p.set_defaults(func=_cmd_infer)
 

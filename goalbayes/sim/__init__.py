@@ -14,16 +14,7 @@ time-axis helpers both bodies share), :mod:`~goalbayes.sim.rewards` (task reward
 kilograms, metres (docs/science.md §3).
 """
 
-from goalbayes.sim import (
-    arm,
-    arm_control,
-    arm_trajectory,
-    body,
-    dynamics,
-    rewards,
-    simulator,
-    trajectory,
-)
+from goalbayes.sim import body, dynamics, rewards, simulator, trajectory
 from goalbayes.sim.arm import ArmTrajectory, ReachController, TwoLinkArm, simulate_arm
 from goalbayes.sim.body import (
     DTYPE,
@@ -41,11 +32,8 @@ from goalbayes.sim.trajectory import Trajectory, one_trial
 
 #: The modules whose source determines the pendulum's simulated numbers (for cache keys).
 SOURCE_MODULES = (body, dynamics, simulator, trajectory, rewards)
-#: The same for the arm.
-ARM_SOURCE_MODULES = (arm, arm_control, arm_trajectory, simulator, trajectory)
 
 __all__ = [
-    "ARM_SOURCE_MODULES",
     "BACKENDS",
     "DTYPE",
     "SOURCE_MODULES",

@@ -27,7 +27,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TextIO
 
 from goalbayes._validation import check_int
@@ -381,8 +381,3 @@ def make_executor(
     if name == "dask":
         return DaskExecutor(workers, scheduler)
     raise ValueError(f"unknown executor {name!r}; choose one of {', '.join(EXECUTORS)}")
-
-
-def run_all(executor: Executor, fn: CellFn, shared: Any, cells: Iterable[Cell]) -> dict[str, Any]:
-    """Convenience: every cell's result, keyed (no progress, no storage)."""
-    return dict(executor.map_cells(fn, shared, list(cells)))

@@ -59,7 +59,6 @@ from goalbayes.symbols.completion.study import (
     plot_curves,
     split_test,
 )
-from goalbayes.workflow.timing import Timer
 
 __all__ = [
     "BODY_INVARIANCE",
@@ -69,7 +68,6 @@ __all__ = [
     "CompletionConfig",
     "CompletionStudyConfig",
     "ImitatorPlan",
-    "Timer",
     "add_cell_times",
     "candidate_cells",
     "candidate_seed",
