@@ -28,6 +28,7 @@ import numpy as np
 
 from goalbayes._validation import interval, one_of
 from goalbayes.models.settings import GoalEngineConfig
+from goalbayes.names import ENGINES
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 
 if TYPE_CHECKING:
@@ -72,7 +73,7 @@ class Config(GoalEngineConfig):
         "observed_trial": [interval(Integral, 0, None, closed="left"), None],
         "imitator_mass": interval(Real, 0, None, closed="neither"),
         "imitator_length": interval(Real, 0, None, closed="neither"),
-        "engine": one_of("grid", "svi", "importance"),
+        "engine": one_of(*ENGINES),
     }
 
     demo_goal: float = 0.0

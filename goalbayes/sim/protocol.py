@@ -77,8 +77,8 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import torch
 
-from goalbayes._backends import BACKENDS, DEFAULT_BACKEND
 from goalbayes._validation import check_int, check_real
+from goalbayes.names import BACKENDS, DEFAULT_BACKEND
 from goalbayes.sim.body import EnergyController, Pendulum
 from goalbayes.sim.simulator import simulate_pendulum
 from goalbayes.sim.trajectory import Trajectory

@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes._backends import BACKENDS, DEFAULT_BACKEND
 from goalbayes._memory import available_memory, gib
 from goalbayes._validation import check_choice, check_int
+from goalbayes.names import BACKENDS, DEFAULT_BACKEND
 from goalbayes.sim.body import DTYPE, Controller, EnergyController, Pendulum, _as_param
 from goalbayes.sim.dynamics import StepConstants, numba_kernel, step, step_constants
 from goalbayes.sim.trajectory import Trajectory
