@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from typing import Any
 
+from goalbayes._memory import available_memory, gib
 from goalbayes.workflow.config import ConfigError
 
 __all__ = [
@@ -74,22 +74,6 @@ class Workload:
     samples: int = 0
 
 
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (``MemAvailable``; physical memory
-    where that is unknown)."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
-        return 8 << 30
-
-
 def _num(config: Any, *names: str) -> float | None:
     for name in names:
         value = getattr(config, name, None)
@@ -132,10 +116,6 @@ def estimate(config: Any) -> Workload:
         peak_bytes=peak,
         samples=samples,
     )
-
-
-def _gib(n: float) -> str:
-    return f"{n / 2**30:.1f} GiB"
 
 
 def check_budget(config: Any, *, memory: int | None = None) -> Workload:
@@ -186,7 +166,7 @@ def check_budget(config: Any, *, memory: int | None = None) -> Workload:
             hints.insert(0, f"dt >= {fit:.3g} s")
         raise ConfigError(
             f"one simulation of {work.steps_per_trial:,} steps x {work.trials_per_cell} trials "
-            f"needs about {_gib(work.peak_bytes)}, more than the {_gib(memory)} available; "
+            f"needs about {gib(work.peak_bytes)}, more than the {gib(memory)} available; "
             f"use {' or '.join(hints) or 'a smaller config'}"
         )
     if work.simulated_steps > MAX_SIMULATED_STEPS:

@@ -29,7 +29,7 @@ def test_num_trials_one_is_refused_in_a_config(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
     cfg.write_text("num_trials = 1\n")
     assert main(["config", "goal_posterior", "--config", str(cfg)]) == 2
-    assert "num_trials must be >= 2" in _err(capsys)
+    assert "num_trials must be an int in the range [2, inf)" in _err(capsys)
 
 
 def test_a_coarse_dt_names_dt_not_max_components(tmp_path, capsys):
@@ -68,7 +68,7 @@ def test_seed_out_of_range_in_a_config_file(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
     cfg.write_text("seed = 99999999999999999999\n")
     assert main(["config", "goal_posterior", "--config", str(cfg)]) == 2
-    assert "seed must be an integer in [0, 9223372036854775807]" in _err(capsys)
+    assert "seed must be an int in the range [0, 9223372036854775807]" in _err(capsys)
 
 
 def test_a_huge_string_value_is_not_echoed(tmp_path, capsys):
