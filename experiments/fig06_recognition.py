@@ -48,7 +48,6 @@ from goalbayes.studies.recognition import (
     simulate_actions,
 )
 from goalbayes.workflow import ConfigError, RunDir, report, script_main
-from goalbayes.workflow.files import write_table
 
 NAME = "fig06_recognition"
 DESCRIPTION = "Figs. 6-8: recognising goal-failed vs goal-achieved actions by feature densities"
@@ -306,9 +305,9 @@ def _accuracy_tables(config: Config, res: Mapping[str, Any], run: RunDir) -> dic
                 "paper": PAPER_ACCURACY.get(f, "near chance"),
             }
         )
-    write_table(run / "accuracy.csv", None, rows)
-    write_table(
-        run / "accuracy.md",
+    run.write_table("accuracy.csv", None, rows)
+    run.write_table(
+        "accuracy.md",
         ["feature", "balanced accuracy (%)", "goal-failed (%)", "goal-achieved (%)", "paper"],
         [
             [
@@ -332,7 +331,7 @@ def _accuracy_tables(config: Config, res: Mapping[str, Any], run: RunDir) -> dic
         for r in range(config.replicates)
         for f in FEATURES
     ]
-    write_table(run / "replicates.csv", None, rep_rows)
+    run.write_table("replicates.csv", None, rep_rows)
     return acc
 
 
@@ -355,9 +354,9 @@ def _window_tables(config: Config, res: Mapping[str, Any], run: RunDir) -> dict[
                     "sd": curves[f]["sd"][i],
                 }
             )
-    write_table(run / "window_accuracy.csv", None, rows)
-    write_table(
-        run / "window_accuracy.md",
+    run.write_table("window_accuracy.csv", None, rows)
+    run.write_table(
+        "window_accuracy.md",
         ["window (s)", *FEATURES],
         [
             [f"{secs:g}", *(_pm(curves[f]["mean"][i], curves[f]["sd"][i]) for f in FEATURES)]
@@ -381,7 +380,7 @@ def _dimension_profile(
             row[c] = float(smooth[c][sel].mean()) if sel.any() else float("nan")
             row[f"{c}_points"] = int(sel.sum())
         rows.append(row)
-    write_table(run / "fig08_profile.csv", None, rows)
+    run.write_table("fig08_profile.csv", None, rows)
     top = math.cos(config.theta_min) - TOP_BAND
     out = {}
     for c in CLASSES:

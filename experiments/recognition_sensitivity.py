@@ -39,7 +39,6 @@ from goalbayes.studies.recognition import (
     simulate_actions,
 )
 from goalbayes.workflow import ConfigError, RunDir, script_main
-from goalbayes.workflow.files import write_table
 
 NAME = "recognition_sensitivity"
 DESCRIPTION = "Figs. 6-8 sensitivity: recognition accuracy over sigma, K and method variants"
@@ -239,7 +238,7 @@ def _pm(mean: float, sd: float) -> str:
 
 
 def _tables(config: Config, sens: Mapping[str, Any], run: RunDir) -> None:
-    write_table(run / "sensitivity.csv", None, sens["grid"])
+    run.write_table("sensitivity.csv", None, sens["grid"])
     ks = list(config.neighbors_values)
     md_rows = []
     for sigma in config.noise_values:
@@ -254,10 +253,10 @@ def _tables(config: Config, sens: Mapping[str, Any], run: RunDir) -> None:
             ]
         )
     header = ["sigma", *(f"pointwise dim. K={k}" for k in ks), "energy", "angle"]
-    write_table(run / "sensitivity.md", header, md_rows)
-    write_table(run / "variants.csv", None, sens["variants"])
-    write_table(
-        run / "variants.md",
+    run.write_table("sensitivity.md", header, md_rows)
+    run.write_table("variants.csv", None, sens["variants"])
+    run.write_table(
+        "variants.md",
         ["variant", "pointwise dim. (%)", "goal-failed (%)", "goal-achieved (%)"],
         [
             [
