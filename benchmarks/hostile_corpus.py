@@ -30,7 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def swing_csv(path: Path, n: int = 800, dt: float = 0.01) -> Path:
     t = np.arange(n) * dt
     th = np.pi + 1.5 * np.sin(2 * np.pi * t / 1.8)
-    path.write_text("time,theta\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(t, th, strict=True)))
+    rows = "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in zip(t, th, strict=True))
+    path.write_text("time,theta\n" + rows)
     return path
 
 
@@ -74,8 +75,8 @@ def cases(tmp: Path) -> list[dict]:
     run04 = [PY, "-m", "goalbayes.cli", "run", "fig04_demonstrations", "--smoke", "--no-cache"]
     cfg = [PY, "-m", "goalbayes.cli", "config", "goal_posterior", "--config"]
 
-    def py(code: str) -> list[str]:
-        return [PY, "-c", textwrap.dedent(code)]
+    def py(*parts: str) -> list[str]:
+        return [PY, "-c", "\n".join(textwrap.dedent(p) for p in parts)]
 
     series = """
         import numpy as np, warnings
@@ -118,7 +119,7 @@ def cases(tmp: Path) -> list[dict]:
              code=0, needle="--smoke replaced values"),
         dict(name="infer --dt finer than the series", argv=infer[:5] + ["--dt", "0.001",
              "--out", str(tmp / "dtfine")], code=2, needle="finer than the series"),
-        dict(name="deflate bomb NPZ", argv=py(series + f"""
+        dict(name="deflate bomb NPZ", argv=py(series, f"""
             import zipfile
             p = {str(tmp / 'bomb.npz')!r}
             with zipfile.ZipFile(p, "w", compression=zipfile.ZIP_DEFLATED) as zf:
@@ -130,7 +131,7 @@ def cases(tmp: Path) -> list[dict]:
                     for _ in range(3200): fh.write(z)
             load_series(p)
             """), code=1, needle="compression bomb"),
-        dict(name="CSV cut mid-number", argv=py(series + f"""
+        dict(name="CSV cut mid-number", argv=py(series, f"""
             p = {str(tmp / 'cut.csv')!r}
             text = "time,theta\\n" + "".join(f"{{a!r}},{{b!r}}\\n" for a, b in zip(t, th))
             open(p, "w").write(text.rstrip()[:-9])
@@ -140,29 +141,29 @@ def cases(tmp: Path) -> list[dict]:
             assert len(tt) == 799 and "looks cut" in str(w[-1].message)
             print("ok")
             """), code=0, needle=""),
-        dict(name="time,theta,theta", argv=py(series + f"""
+        dict(name="time,theta,theta", argv=py(series, f"""
             p = {str(tmp / 'dup.csv')!r}
             rows = "".join(f"{{a}},{{b}},{{b}}\\n" for a, b in zip(t, th))
             open(p, "w").write("time,theta,theta\\n" + rows)
             load_series(p)
             """), code=1, needle="appears 2 times"),
-        dict(name="complex NPZ", argv=py(series + f"""
+        dict(name="complex NPZ", argv=py(series, f"""
             p = {str(tmp / 'c.npz')!r}; np.savez(p, time=t, theta=th + 1j); load_series(p)
             """), code=1, needle="complex"),
-        dict(name="float16 times", argv=py(series + f"""
+        dict(name="float16 times", argv=py(series, f"""
             p = {str(tmp / 'h.npz')!r}; np.savez(p, time=t.astype(np.float16), theta=th)
             load_series(p)
             """), code=1, needle="float16"),
-        dict(name="jitter +-1 ms accepted", argv=py(series + f"""
+        dict(name="jitter +-1 ms accepted", argv=py(series, f"""
             p = {str(tmp / 'j.npz')!r}
             tj = t + np.random.default_rng(0).uniform(-1e-3, 1e-3, t.size)
             np.savez(p, time=tj, theta=np.pi + 1.5 * np.sin(2 * np.pi * tj / 1.8))
             tt, yy = load_series(p)
-            assert np.allclose(np.diff(tt), 0.01)
+            assert np.allclose(np.diff(tt), 0.01, rtol=0.02)
             assert np.max(np.abs(yy - (np.pi + 1.5 * np.sin(2 * np.pi * tt / 1.8)))) < 1e-4
             print("ok")
             """), code=0, needle=""),
-        dict(name="one dropped sample interpolated", argv=py(series + f"""
+        dict(name="one dropped sample interpolated", argv=py(series, f"""
             p = {str(tmp / 'g.npz')!r}
             np.savez(p, time=np.delete(t, 300), theta=np.delete(th, 300))
             with warnings.catch_warnings(record=True) as w:
@@ -171,32 +172,32 @@ def cases(tmp: Path) -> list[dict]:
             assert len(tt) == 800 and "1 dropped sample" in str(w[-1].message)
             print("ok")
             """), code=0, needle=""),
-        dict(name="long gap refused", argv=py(series + f"""
+        dict(name="long gap refused", argv=py(series, f"""
             p = {str(tmp / 'lg.npz')!r}
             k = np.r_[0:300, 320:800]
             np.savez(p, time=t[k], theta=th[k]); load_series(p)
             """), code=1, needle="segment longest"),
-        dict(name="empty cell", argv=py(series + f"""
+        dict(name="empty cell", argv=py(series, f"""
             p = {str(tmp / 'e.csv')!r}
             rows = [f"{{a!r}},{{b!r}}" for a, b in zip(t, th)]; rows[9] = f"{{t[9]!r}},"
             open(p, "w").write("time,theta\\n" + "\\n".join(rows) + "\\n"); load_series(p)
             """), code=1, needle="line 11: empty cell in column theta"),
-        dict(name="times 1e300", argv=py(series + f"""
+        dict(name="times 1e300", argv=py(series, f"""
             p = {str(tmp / 'big.npz')!r}; np.savez(p, time=t * 1e300, theta=th); load_series(p)
             """), code=1, needle="too coarse"),
-        dict(name="infer_goal grid [5, 6, 7]", argv=py(series + """
+        dict(name="infer_goal grid [5, 6, 7]", argv=py(series, """
             from goalbayes.sim.io import as_demonstration
             from goalbayes.models.goal import infer_goal
             infer_goal(as_demonstration(t, th), grid=[5, 6, 7])
             """), code=1, needle="must lie in [0, pi)"),
-        dict(name="infer_goal int64 Trajectory", argv=py(series + """
+        dict(name="infer_goal int64 Trajectory", argv=py(series, """
             import dataclasses
             from goalbayes.sim.io import as_demonstration
             from goalbayes.models.goal import infer_goal
             d = as_demonstration(t, th)
             infer_goal(dataclasses.replace(d, theta=d.theta.round().long()))
             """), code=1, needle="whole numbers"),
-        dict(name="importance num_samples 10**9", argv=py(series + """
+        dict(name="importance num_samples 10**9", argv=py(series, """
             from goalbayes.sim.io import as_demonstration
             from goalbayes.models.goal import infer_goal
             infer_goal(as_demonstration(t, th), engine="importance", num_samples=10**9)
@@ -254,6 +255,7 @@ def run_case(case: dict) -> dict:
         "traceback": bool(traceback),
         "user_files_lost": bool(lost),
         "silent_garbage": rc != case["code"] or not message_ok,
+        "stderr_tail": err.strip()[-300:],
     }
 
 

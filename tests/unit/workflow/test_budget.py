@@ -39,7 +39,7 @@ def test_estimate_of_the_paper_grid():
         ({"goal_step": 0.9 / (MAX_GOALS + 5)}, "goal grid of"),
         ({"dt": 1e-8}, "use dt >="),
         ({"max_components": 1000}, "use max_components <= 64"),
-        ({"max_components": 60, "duration": 12.0}, "200 demonstration samples support at most 6"),
+        ({"max_components": 60, "duration": 12.0}, "only 200 samples .* at most 6 mixture"),
         ({"goal_max": 0.2}, "below theta_min"),
         ({"goal_step": 0.0002, "num_actions": 100, "duration": 600.0}, "time steps"),
     ],

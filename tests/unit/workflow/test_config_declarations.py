@@ -59,7 +59,7 @@ def test_smoke_merges_the_bases_and_keep_cancels_an_entry():
         ({"kinds": ("c",)}, "kinds must be a non-empty list of values among 'a', 'b'"),
         ({"widths": (1.0, -1.0)}, "widths must be a list, each a float in the range (0.0, inf)"),
         ({"mode": "medium"}, "mode must be one of 'fast', 'slow'; got 'medium'"),
-        ({"seed": -1}, "seed must be an int in the range [0, inf); got -1"),
+        ({"seed": -1}, "seed must be an int in the range [0, 9223372036854775807]; got -1"),
     ],
 )
 def test_declared_constraints_give_one_line_errors_that_say_what_works(change, message):
