@@ -4,12 +4,14 @@ TOML (docs/design.md §2).
 An experiment's config subclasses :class:`ExperimentConfig`. Its fields are checked against
 their type hints when it is built (``int`` -> ``float`` and ``list`` -> ``tuple`` coerced,
 a mapping -> a nested frozen dataclass, e.g. one TOML ``[[variants]]`` table per element of
-a ``tuple[Variant, ...]`` field), then by the subclass's :meth:`~ExperimentConfig.validate`.
-Every failure is a :class:`ConfigError` whose message names the key.
+a ``tuple[Variant, ...]`` field), then against the constraints its classes declare
+(``_parameter_constraints``), then by :meth:`~ExperimentConfig.validate` (the checks across
+fields). Every failure is a one-line :class:`ConfigError` whose message names the key and
+says what would work. A config's smoke variant is its classes' declared ``SMOKE`` values.
 
 A field's one-line description (shown by ``goalbayes config``) is its
 ``dataclasses.field(metadata={"doc": ...})`` or, failing that, its entry in the class's
-Google-style ``Attributes:`` docstring section.
+Google-style ``Attributes:`` docstring section (:mod:`goalbayes.workflow.fielddocs`).
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ import hashlib
 import json
 import math
 import os
-import re
 import tomllib
 import types
 import typing
@@ -32,6 +33,7 @@ import numpy as np
 
 from goalbayes._validation import interval, one_of, validate_params
 from goalbayes.names import BACKENDS, DEFAULT_BACKEND
+from goalbayes.workflow.fielddocs import field_docs
 from goalbayes.workflow.files import to_jsonable
 
 __all__ = [
@@ -400,69 +402,6 @@ class ArmDemonstrationConfig(ExperimentConfig):
     def goal_achieved(self) -> float:
         """The goal-achieved target: at the wall."""
         return float(self.wall_x)
-
-
-_SECTION = re.compile(r"^\s*(Attributes|Args|Fields):\s*$")
-_ROLE = re.compile(r":\w+:`(~?)([^`]+)`")  # Sphinx roles, shown as plain names
-
-
-def _plain_role(match: re.Match) -> str:
-    name = match.group(2)
-    return name.rsplit(".", 1)[-1] if match.group(1) else name
-
-
-_ENTRY = re.compile(r"^(\s*)(\w+)(?:\s*\([^)]*\))?:\s*(.*)$")
-
-
-def _docstring_entries(doc: str) -> dict[str, str]:
-    out: dict[str, str] = {}
-    lines = doc.expandtabs().splitlines()
-    i = 0
-    while i < len(lines):
-        if not _SECTION.match(lines[i]):
-            i += 1
-            continue
-        i += 1
-        indent = None
-        current = None
-        while i < len(lines):
-            line = lines[i]
-            if not line.strip():
-                i += 1
-                if i < len(lines) and _SECTION.match(lines[i]):
-                    break
-                continue
-            depth = len(line) - len(line.lstrip())
-            m = _ENTRY.match(line)
-            if indent is None and m:
-                indent = depth
-            if indent is None or depth < indent:
-                break
-            if m and depth == indent:
-                current = m.group(2)
-                out[current] = m.group(3).strip()
-            elif current is not None:
-                out[current] = (out[current] + " " + line.strip()).strip()
-            i += 1
-    return out
-
-
-def field_docs(cls: type) -> dict[str, str]:
-    """One-line description of each field of a config class (empty string if undocumented).
-
-    From the field's ``metadata["doc"]``, else the ``Attributes:`` (or ``Args:``) section of
-    the docstring of the class or of the nearest base that documents it; reStructuredText
-    markup (double backquotes, ``:mod:`x``` roles) is shown as plain text.
-    """
-    from_doc: dict[str, str] = {}
-    for klass in reversed(cls.__mro__):
-        from_doc.update(_docstring_entries(klass.__dict__.get("__doc__") or ""))
-    docs = {}
-    for f in dataclasses.fields(cls):
-        text = str(f.metadata.get("doc") or from_doc.get(f.name, ""))
-        text = _ROLE.sub(_plain_role, text)
-        docs[f.name] = " ".join(text.replace("``", "").split())
-    return docs
 
 
 def config_from_mapping(cls: type[ExperimentConfig], data: Mapping[str, Any]) -> ExperimentConfig:
