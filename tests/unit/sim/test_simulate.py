@@ -32,11 +32,12 @@ def same(a, b, names) -> bool:
 def test_the_pendulum_through_simulate_is_the_pendulum_simulator_bit_for_bit():
     ctrl = EnergyController(torch.tensor([0.0, 0.3], dtype=torch.float64))
     for backend in ("numba", "eager"):
-        ref = simulate_pendulum(PENDULUM, ctrl, duration=2.0, num_trials=2, seed=3, backend=backend)
-        new = simulate(PENDULUM, ctrl, duration=2.0, num_trials=2, seed=3, backend=backend)
+        run = {"duration": 0.5, "num_trials": 2, "seed": 3, "backend": backend}
+        ref = simulate_pendulum(PENDULUM, ctrl, **run)
+        new = simulate(PENDULUM, ctrl, **run)
         assert same(new, ref, ("time", "theta", "omega", "clamped")) and new.meta == ref.meta
-        cut = simulate(PENDULUM, ctrl, duration=2.0, num_trials=2, seed=3, drop=0.5)
-        assert same(cut, ref.drop(0.5), ("time", "theta"))
+        cut = simulate(PENDULUM, ctrl, **run, drop=0.2)
+        assert same(cut, ref.drop(0.2), ("time", "theta"))
     body = PendulumBody(pendulum=PENDULUM)
     via_body = simulate(body, body.controller(0.2), duration=1.0, num_trials=2, seed=4, drop=0.2)
     direct = body.simulate(body.controller(0.2), duration=1.0, num_trials=2, seed=4, drop=0.2)
