@@ -37,6 +37,7 @@ from goalbayes.models.goal_table import (
 )
 from goalbayes.models.priors import check_prior, grid_prior_probs, support_bounds
 from goalbayes.models.programs import goal_model_grid
+from goalbayes.names import DEFAULT_BACKEND
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate, wrap_angle
 from goalbayes.sim import energy as pendulum_energy
 
@@ -347,7 +348,7 @@ def _pendulum_predictive(demo: Trajectory, table: LikelihoodTable, body: Pendulu
             dt=demo.dt,
             num_trials=1,
             seed=seed,
-            backend="numba",
+            backend=DEFAULT_BACKEND,
         )
         return {
             **_count_variables(counts),
