@@ -93,7 +93,11 @@ def test_arm_sections_of_the_report(smoke_run, smoke_root):
         smoke_run(name)
     text = build_report(smoke_root, [arm_recognition, arm_completion], smoke=True)
     assert "issue 17 predicts" in text and "No results" not in text
-    # one smoke seed: the goal-failed pass count with its 90 % Clopper-Pearson interval
-    assert "| arm: goal-failed P(beyond wall) >= 0.95 | >= 90 % | 1/1 (90 % CI 5-100 %) |" in text
+    # one smoke seed: the goal-failed pass count with its 90 % Wilson interval (SciPy's)
+    from goalbayes.workflow.report import pass_rate_interval
+
+    lo, hi = pass_rate_interval(1, 1, confidence=0.90)
+    ci = f"90 % CI {100 * lo:.0f}-{100 * hi:.0f} %"
+    assert f"| arm: goal-failed P(beyond wall) >= 0.95 | >= 90 % | 1/1 ({ci}) |" in text
     assert "arm: goal-failed IRL reward argmax" in text
     assert "arm: pointwise_dimension balanced accuracy" in text
