@@ -11,7 +11,8 @@ two. Builders here: the pendulum's likelihood table (:func:`pendulum_table_input
 body's cycle table (:func:`body_table_inputs`) and a user's program
 (:func:`user_program_inputs`); the IRL model's is in :mod:`goalbayes.models.irl`.
 
-:class:`InfeasibleGoals` is the one infeasible-region predicate of every model.
+Every builder declares the infeasible region with
+:class:`~goalbayes.inference.InfeasibleGoals`, the one predicate of every model.
 
 Pure: no I/O; imports only the engine.
 """
@@ -28,6 +29,7 @@ import torch
 from pyro.infer import Predictive
 
 from goalbayes._validation import check_int
+from goalbayes.inference import InfeasibleGoals
 from goalbayes.models.body_table import build_body_table
 from goalbayes.models.goal_table import (
     BODY_AXES,
@@ -44,7 +46,6 @@ if TYPE_CHECKING:
     from goalbayes.models.registry import GoalModel
 
 __all__ = [
-    "InfeasibleGoals",
     "ModelInputs",
     "Request",
     "body_table_inputs",
@@ -109,29 +110,6 @@ class ModelInputs:
     infeasible: Callable | None = None
     settings: Mapping[str, Any] = field(default_factory=dict)
     constant_data: Mapping[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class InfeasibleGoals:
-    """The atoms whose goal the body cannot attain: the one infeasible-region predicate.
-
-    For a :class:`~goalbayes.sim.Pendulum`, ``G < theta_min`` (strict, to 1e-9: a grid
-    point at the barrier is feasible), with the atom's own ``theta_min`` when it is a
-    latent axis; for any other :class:`~goalbayes.sim.Body`, :meth:`Body.is_infeasible`.
-
-    Attributes:
-        body: The imitator's body.
-    """
-
-    body: Any
-
-    def __call__(self, values: Mapping[str, np.ndarray]) -> np.ndarray:
-        """``name -> (S,)`` atom values -> ``(S,)`` bool."""
-        if isinstance(self.body, Pendulum):
-            tm = np.asarray(values.get("theta_min", float(self.body.theta_min)))
-            return np.asarray(values["G"]) < tm - 1e-9
-        goals = torch.as_tensor(np.asarray(values["G"], dtype=np.float64))
-        return np.asarray(self.body.is_infeasible(goals), dtype=bool)
 
 
 # --------------------------------------------------------------------------- grids

@@ -61,7 +61,7 @@ from pyro.infer import config_enumerate
 from pyro.ops.indexing import Vindex
 
 from goalbayes._validation import check_real
-from goalbayes.inference import OBS_PLATE
+from goalbayes.inference import OBS_PLATE, InfeasibleGoals
 from goalbayes.irl import (
     TabularMDP,
     TileCoding,
@@ -69,7 +69,7 @@ from goalbayes.irl import (
     demonstration_mdp,
     observed_state_actions,
 )
-from goalbayes.models.inputs import InfeasibleGoals, ModelInputs, Request, goal_axes
+from goalbayes.models.inputs import ModelInputs, Request, goal_axes
 from goalbayes.models.priors import check_prior, grid_prior_probs
 from goalbayes.sim import Trajectory
 

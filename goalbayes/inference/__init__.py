@@ -16,7 +16,12 @@ from goalbayes.inference.engines import (
     run_engine,
     svi_posterior,
 )
-from goalbayes.inference.posterior import EngineResult, GoalPosterior, weighted_hdi
+from goalbayes.inference.posterior import (
+    EngineResult,
+    GoalPosterior,
+    InfeasibleGoals,
+    weighted_hdi,
+)
 from goalbayes.names import ENGINES
 
 __all__ = [
@@ -24,6 +29,7 @@ __all__ = [
     "OBS_PLATE",
     "EngineResult",
     "GoalPosterior",
+    "InfeasibleGoals",
     "enumerate_posterior",
     "enumeration_marginals",
     "importance_posterior",

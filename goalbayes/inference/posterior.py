@@ -9,7 +9,8 @@ leave-one-out and model comparison need (:mod:`goalbayes.diagnostics`).
 An engine returns what it found as an :class:`EngineResult`; :meth:`GoalPosterior
 .from_engine` joins it with what the model knows (its observed data, predictive simulator,
 infeasible region, settings) into the complete posterior, the one way one is assembled. A
-posterior is frozen: nothing is patched onto it after construction.
+posterior is frozen: nothing is patched onto it after construction. :class:`InfeasibleGoals`
+is the one infeasible-region predicate every model (and peer) declares.
 
 Pure: no I/O; imports no model or experiment.
 """
@@ -22,15 +23,40 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import torch
 
 from goalbayes.names import ENGINES
+from goalbayes.sim.body import Pendulum
 
-__all__ = ["EngineResult", "GoalPosterior", "weighted_hdi"]
+__all__ = ["EngineResult", "GoalPosterior", "InfeasibleGoals", "weighted_hdi"]
 
 #: ``values -> (S,)`` bool: the atoms whose goal lies in the body's infeasible region.
 Infeasible = Callable[[Mapping[str, np.ndarray]], np.ndarray]
 #: ``(draws, seed) -> {name: (n, ...) array}``: observables simulated at latent draws.
 Predictive = Callable[[Mapping[str, np.ndarray], int], dict[str, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class InfeasibleGoals:
+    """The atoms whose goal the body cannot attain: the one infeasible-region predicate.
+
+    For a :class:`~goalbayes.sim.Pendulum`, ``G < theta_min`` (strict, to 1e-9: a grid
+    point at the barrier is feasible), with the atom's own ``theta_min`` when it is a
+    latent axis; for any other :class:`~goalbayes.sim.Body`, :meth:`Body.is_infeasible`.
+
+    Attributes:
+        body: The imitator's body.
+    """
+
+    body: Any
+
+    def __call__(self, values: Mapping[str, np.ndarray]) -> np.ndarray:
+        """``name -> (S,)`` atom values -> ``(S,)`` bool."""
+        if isinstance(self.body, Pendulum):
+            tm = np.asarray(values.get("theta_min", float(self.body.theta_min)))
+            return np.asarray(values["G"]) < tm - 1e-9
+        goals = torch.as_tensor(np.asarray(values["G"], dtype=np.float64))
+        return np.asarray(self.body.is_infeasible(goals), dtype=bool)
 
 
 def weighted_hdi(

@@ -15,10 +15,9 @@ import numpy as np
 import pytest
 
 import goalbayes
-from goalbayes.inference import EngineResult, GoalPosterior, run_engine
+from goalbayes.inference import EngineResult, GoalPosterior, InfeasibleGoals, run_engine
 from goalbayes.models import irl as birl
 from goalbayes.models.goal import infer_goal
-from goalbayes.models.inputs import InfeasibleGoals
 from goalbayes.models.registry import BODY_KINDS, GOAL_MODELS, MODELS, GoalModel, user_model
 from goalbayes.names import BACKENDS, ENGINES
 from goalbayes.sim import Pendulum, TwoLinkArm
