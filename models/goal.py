@@ -131,10 +131,11 @@ def infer_goal(
         trial: Which trial of a multi-trial demonstration to use.
         refine: Grid engine: enumerate the table refined ``refine`` times along G
             (:meth:`~goalbayes.models.goal_table.LikelihoodTable.refine`, a quadrature of
-            the continuous model). ``None``: 10 for ``"kinematic"`` / ``"composite"``
-            (a swing's turning point locates G to a few mrad, so on the 0.05-rad grid an
-            off-grid goal collapsed onto its nearest grid point, its 90 % interval one
-            point wide) and 1 for ``"dof"``.
+            the continuous model). ``None``: the model's declared ``refine``
+            (:class:`~goalbayes.models.registry.GoalModel`): 10 for ``"kinematic"`` /
+            ``"composite"`` (a swing's turning point locates G to a few mrad, so on the
+            0.05-rad grid an off-grid goal collapsed onto its nearest grid point, its 90 %
+            interval one point wide) and 1 for ``"dof"``.
         **table_kwargs: Passed to :func:`build_likelihood_table` (num_trials,
             embedding_lags, duration, tempering, ...).
 
