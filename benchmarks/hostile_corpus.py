@@ -35,6 +35,22 @@ def swing_csv(path: Path, n: int = 800, dt: float = 0.01) -> Path:
     return path
 
 
+def bomb(path: Path) -> None:
+    """An NPZ whose theta member is 3 GiB of zeros deflated to a few MB (the issue's 14 MB)."""
+    import zipfile
+
+    t = np.arange(800) * 0.01
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        with zf.open("time.npy", "w") as fh:
+            np.lib.format.write_array(fh, t)
+        with zf.open("theta.npy", "w", force_zip64=True) as fh:
+            header = {"descr": "<f8", "fortran_order": False, "shape": (384 * 2**20,)}
+            np.lib.format.write_array_header_1_0(fh, header)
+            zeros = bytes(2**24)
+            for _ in range(192):
+                fh.write(zeros)
+
+
 def tree_digest(folder: Path) -> dict[str, str]:
     return {
         str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
@@ -68,6 +84,7 @@ def cases(tmp: Path) -> list[dict]:
     (tmp / "dt.toml").write_text("dt = 0.3\n")
     (tmp / "trials.toml").write_text("num_trials = 1\n")
     (tmp / "smoke.toml").write_text("duration = 45.0\n")
+    bomb(tmp / "bomb.npz")
     home = tmp / "home"
     home.mkdir()
     (home / "notes.txt").write_text("mine")
@@ -119,21 +136,13 @@ def cases(tmp: Path) -> list[dict]:
              code=0, needle="--smoke replaced values"),
         dict(name="infer --dt finer than the series", argv=infer[:5] + ["--dt", "0.001",
              "--out", str(tmp / "dtfine")], code=2, needle="finer than the series"),
-        dict(name="deflate bomb NPZ", argv=py(series, f"""
-            import zipfile
-            p = {str(tmp / 'bomb.npz')!r}
-            with zipfile.ZipFile(p, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-                with zf.open("time.npy", "w") as fh: np.lib.format.write_array(fh, t)
-                with zf.open("theta.npy", "w", force_zip64=True) as fh:
-                    np.lib.format.write_array_header_1_0(fh, {{"descr": "<f8",
-                        "fortran_order": False, "shape": (400 * 2**20,)}})
-                    z = bytes(2**20)
-                    for _ in range(3200): fh.write(z)
-            load_series(p)
-            """), code=1, needle="compression bomb"),
+        dict(name="deflate bomb NPZ (14 MB -> 3 GiB)", argv=py(series, f"""
+            load_series({str(tmp / 'bomb.npz')!r})
+            """), code=1, needle="MiB"),
         dict(name="CSV cut mid-number", argv=py(series, f"""
             p = {str(tmp / 'cut.csv')!r}
-            text = "time,theta\\n" + "".join(f"{{a!r}},{{b!r}}\\n" for a, b in zip(t, th))
+            rows = [f"{{float(a)!r}},{{float(b)!r}}" for a, b in zip(t, th)]
+            text = "time,theta\\n" + "\\n".join(rows) + "\\n"
             open(p, "w").write(text.rstrip()[:-9])
             with warnings.catch_warnings(record=True) as w:
                 warnings.simplefilter("always")
@@ -179,7 +188,7 @@ def cases(tmp: Path) -> list[dict]:
             """), code=1, needle="segment longest"),
         dict(name="empty cell", argv=py(series, f"""
             p = {str(tmp / 'e.csv')!r}
-            rows = [f"{{a!r}},{{b!r}}" for a, b in zip(t, th)]; rows[9] = f"{{t[9]!r}},"
+            rows = [f"{{float(a)!r}},{{float(b)!r}}" for a, b in zip(t, th)]; rows[9] = f"{{t[9]}},"
             open(p, "w").write("time,theta\\n" + "\\n".join(rows) + "\\n"); load_series(p)
             """), code=1, needle="line 11: empty cell in column theta"),
         dict(name="times 1e300", argv=py(series, f"""
