@@ -27,6 +27,9 @@ Pure: no I/O; imports only the engine.
 
 from __future__ import annotations
 
+import difflib
+import inspect
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -224,6 +227,7 @@ def infer_goal(
     svi_steps: int = 600,
     trial: int | None = None,
     refine: int | None = None,
+    progress: bool | None = None,
     **table_kwargs: Any,
 ) -> GoalPosterior:
     """Posterior over the goal G (and latent body axes) behind a demonstration.
@@ -274,8 +278,11 @@ def infer_goal(
             (a swing's turning point locates G to a few mrad, so on the 0.05-rad grid an
             off-grid goal collapsed onto its nearest grid point, its 90 % interval one
             point wide) and 1 for ``"dof"``.
+        progress: tqdm bars for the table build (its stages) and the SVI steps; ``None``:
+            on when stderr is a terminal, ``False``: off.
         **table_kwargs: Passed to :func:`build_likelihood_table` (num_trials,
-            embedding_lags, duration, tempering, ...).
+            embedding_lags, duration, tempering, ...); a keyword it does not take is
+            refused here, with the closest valid one.
 
     Returns:
         A :class:`~goalbayes.inference.GoalPosterior` over G (and the other axes), with
@@ -291,6 +298,7 @@ def infer_goal(
         check_choice("model", model, MODELS, caller="infer_goal")
     num_samples = check_int("num_samples", num_samples, min=1, caller="infer_goal")
     svi_steps = check_int("svi_steps", svi_steps, min=1, caller="infer_goal")
+    _check_keywords(table_kwargs, model, body)
     if body is not None and not isinstance(body, Pendulum):
         return _infer_body_goal(
             demonstration, body, model, prior, engine, grid, num_samples, svi_steps, seed,
@@ -333,7 +341,7 @@ def infer_goal(
             raise ValueError(f"a prior of {k} needs a grid for {k} (grid={{'{k}': ...}})")
     if table is None:
         table = build_likelihood_table(
-            demonstration, body=body, axes=axes, seed=seed, **table_kwargs
+            demonstration, body=body, axes=axes, seed=seed, progress=progress, **table_kwargs
         )
     if refine is None:
         refine = 1 if model == "dof" or engine != "grid" else KINEMATIC_REFINE
@@ -365,7 +373,7 @@ def infer_goal(
                     f"(use engine='grid')"
                 )
         run = svi_posterior if engine == "svi" else importance_posterior
-        extra = {"num_steps": svi_steps} if engine == "svi" else {}
+        extra = {"num_steps": svi_steps, "progress": _on(progress)} if engine == "svi" else {}
         post = run(
             programs[1], table, priors, num_samples=num_samples, seed=seed, target="G", **extra
         )
@@ -388,6 +396,43 @@ def infer_goal(
         post.observed |= {"apex": table.kinematic.apex, "hit": table.kinematic.hit.astype(np.int64)}
     post.predictive = _predictive_fn(demonstration, table, imitator)
     return post
+
+
+def _on(progress: bool | None) -> bool:
+    """``progress``, its default (``None``) meaning: stderr is a terminal."""
+    if progress is None:
+        return bool(getattr(sys.stderr, "isatty", None) and sys.stderr.isatty())
+    return bool(progress)
+
+
+#: infer_goal's own keywords (beside the demonstration), for the misspelling message.
+_OWN_KEYWORDS = (
+    "body", "model", "prior", "engine", "grid", "num_samples", "seed", "table", "svi_steps",
+    "trial", "refine", "progress",
+)  # fmt: skip
+
+
+def _check_keywords(kwargs: Mapping[str, Any], model: Any, body: Any) -> None:
+    """Refuse a keyword that neither infer_goal nor the table builder it goes to takes,
+    naming infer_goal and the closest valid keyword (``num_trail`` -> ``num_trials``)."""
+    if not kwargs or callable(model) or model == "irl":
+        return  # a user's program and the IRL model take their own keywords
+    builder = build_likelihood_table if body is None or isinstance(body, Pendulum) else None
+    if builder is None:
+        builder = build_body_table
+    params = inspect.signature(builder).parameters
+    taken = [k for k, p in params.items() if p.kind is p.KEYWORD_ONLY]
+    fixed = {"body", "axes", "seed", "progress", "goals"}
+    valid = [*_OWN_KEYWORDS, *(k for k in taken if k not in fixed)]
+    for key in kwargs:
+        if key in valid:
+            continue
+        close = difflib.get_close_matches(key, valid, n=1)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise TypeError(
+            f"infer_goal() got an unexpected keyword {key!r}; {hint}it takes "
+            f"{', '.join(_OWN_KEYWORDS)} and the table's {', '.join(valid[len(_OWN_KEYWORDS) :])}"
+        )
 
 
 def _infer_body_goal(
@@ -509,14 +554,29 @@ def _goal_axes(grid, prior_g) -> dict[str, np.ndarray]:
         and isinstance(prior_g, torch.distributions.Distribution)
         and not isinstance(prior_g, torch.distributions.Categorical)
     ):
-        lo, hi = support_bounds(prior_g)
-        g = axes["G"]
-        keep = (g >= (-np.inf if lo is None else lo) - 1e-9) & (
-            g <= (np.inf if hi is None else hi) + 1e-9
-        )
-        if keep.any():
-            axes["G"] = axes["G"][keep]
+        axes["G"] = bracket_support(axes["G"], *support_bounds(prior_g))
     return axes
+
+
+def bracket_support(grid: np.ndarray, lo: float | None, hi: float | None) -> np.ndarray:
+    """The smallest part of ``grid`` whose range holds the support ``[lo, hi]``: its points
+    inside, and the nearest point beyond an end that is not a grid point (float32 bounds
+    within 1e-6, so ``Uniform(0., 0.9)`` keeps G = 0.9), so the table of the sampling
+    engines covers the whole support."""
+    g = np.asarray(grid, dtype=np.float64)
+    tol = 1e-6 * max(1.0, float(np.ptp(g)) if g.size else 1.0)
+    lo = -np.inf if lo is None else lo
+    hi = np.inf if hi is None else hi
+    inside = np.flatnonzero((g >= lo - tol) & (g <= hi + tol))
+    if not inside.size:
+        return g
+    first, last = int(inside[0]), int(inside[-1])
+    if g[first] > lo + tol and first > 0:
+        first -= 1
+    if g[last] < hi - tol and last < len(g) - 1:
+        last += 1
+    kept = g[first : last + 1]
+    return kept if kept.size else g
 
 
 def with_barrier(goals: np.ndarray, theta_min: float) -> np.ndarray:

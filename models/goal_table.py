@@ -420,6 +420,7 @@ def build_likelihood_table(
     seed: int = 0,
     backend: str = "numba",
     goal_bandwidth: float = 0.2,
+    progress: bool | None = None,
 ) -> LikelihoodTable:
     """Simulate candidates on a grid (common random numbers) and build the swing likelihood.
 
@@ -449,6 +450,9 @@ def build_likelihood_table(
             default 0.2 was chosen on demonstration seeds 1000-1004 (pi/6, both kinds) as the
             smallest of 0, 0.05, 0.1, 0.2 whose median total variation between two candidate
             seeds was below 0.05 (0.69, 0.22, 0.084, 0.036).
+        progress: A tqdm bar over the stages (symbols of the demonstration, candidate
+            simulation, their symbols, the likelihood); ``None``: on when stderr is a
+            terminal.
 
     Returns:
         The table, ``log_lik`` of shape ``(*grid, n_swings)``.
@@ -478,9 +482,11 @@ def build_likelihood_table(
         pseudocount=pseudocount,
     )
     num_trials = method.num_actions
+    bar = _stage_bar(progress, int(np.prod([len(v) for v in axes.values()])) * num_trials)
     if likelihood is None:
         likelihood = DoFLikelihood.fit(demonstration, method=method, random_state=0)
     obs = swing_observations(likelihood, demonstration)
+    bar.stage("simulating candidates")
     mesh = np.meshgrid(*axes.values(), indexing="ij")
     flat = {k: m.reshape(-1) for k, m in zip(axes, mesh, strict=True)}
     params = {
@@ -499,7 +505,9 @@ def build_likelihood_table(
         backend=backend,
     )
     shape = tuple(len(v) for v in axes.values())
+    bar.stage("symbolising candidates")
     counts = likelihood.counts(cand)  # (B, trials, M, M)
+    bar.stage("likelihood")
     m = likelihood.n_symbols
     eff, inflation = effective_counts(counts, likelihood.pseudocount)
     barrier = flat.get("theta_min", np.full(len(flat["G"]), float(body.theta_min)))
@@ -534,6 +542,7 @@ def build_likelihood_table(
     kin = KinematicTable(
         kin.hit_prob.reshape(shape), kin.mu.reshape(shape), kin.sd.reshape(shape), kin.apex, kin.hit
     )
+    bar.stage(None)
     return LikelihoodTable(
         axes,
         conc.reshape(*shape, m, m),
@@ -543,6 +552,26 @@ def build_likelihood_table(
         info,
         kin,
     )
+
+
+class _stage_bar:  # noqa: N801 - used like a function
+    """A tqdm bar over the four stages of :func:`build_likelihood_table`."""
+
+    STAGES = 4
+
+    def __init__(self, enabled: bool | None, num_candidates: int):
+        from goalbayes.workflow.executors import progress_bar
+
+        self.bar = progress_bar(self.STAGES, "likelihood table", enabled=enabled)
+        self.bar.set_postfix_str(f"symbols of the demonstration ({num_candidates} candidates)")
+
+    def stage(self, name: str | None) -> None:
+        """The previous stage is done; ``name`` starts (``None``: all done)."""
+        self.bar.update(1)
+        if name is None:
+            self.bar.close()
+        else:
+            self.bar.set_postfix_str(name)
 
 
 def resolve_method(method: MethodConfig | None = None, **overrides: Any) -> MethodConfig:

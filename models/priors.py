@@ -4,26 +4,51 @@ Every documented prior works with every engine:
 
 * ``None`` or ``"uniform"`` -- uniform over the axis' range (every grid point, the upper
   end included, gets the same mass on the grid engine);
-* a bounded continuous distribution whose support lies inside the range the likelihood
-  table covers, e.g. ``Uniform(a, b)`` or :class:`ScaledBeta`;
-* ``Categorical(probs)`` with one probability per grid point (grid engine only).
+* a bounded continuous ``torch.distributions`` or ``pyro.distributions`` distribution whose
+  support lies inside the range the likelihood table covers, e.g. a plain
+  ``torch.distributions.Uniform(0.0, 0.9)``, ``pyro.distributions.Uniform(a, b)`` or
+  :class:`ScaledBeta` (a torch distribution is given Pyro's sampling interface by
+  :func:`as_pyro`; its float32 bounds are compared with a float32 tolerance; grid points
+  outside its support get zero prior mass on the grid engine);
+* ``Categorical(probs)`` with one probability per grid point (grid engine only);
+* a text (:func:`parse_prior`, the command line's ``--prior``): ``uniform``,
+  ``uniform:A,B`` or ``beta:A,B`` (Beta(A, B) scaled to the goal range).
 
 Pure: no I/O.
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
 import pyro.distributions as dist
 import torch
 from pyro.distributions import constraints
+from pyro.distributions.torch_distribution import TorchDistributionMixin
 
-__all__ = ["PRIOR_NAMES", "ScaledBeta", "check_prior", "grid_prior_probs", "resolve_prior"]
+__all__ = [
+    "PRIOR_NAMES",
+    "PRIOR_SYNTAX",
+    "ScaledBeta",
+    "as_pyro",
+    "check_prior",
+    "grid_prior_probs",
+    "parse_prior",
+    "resolve_prior",
+]
 
 DTYPE = torch.float64
 PRIOR_NAMES = ("uniform",)
+#: The text forms of a prior (:func:`parse_prior`), as the command line documents them.
+PRIOR_SYNTAX = "uniform | uniform:A,B | beta:A,B"
+
+
+def _tolerance(lo: float, hi: float) -> float:
+    """Slack of a support comparison: float32 bounds (``Uniform(0., 0.9)`` stores 0.9 as
+    0.89999998) must not push an end grid point outside."""
+    return 1e-6 * max(1.0, abs(hi - lo))
 
 
 class ScaledBeta(dist.TransformedDistribution):
@@ -70,22 +95,80 @@ class ScaledBeta(dist.TransformedDistribution):
         return super().expand(batch_shape, _instance=new)
 
 
+def as_pyro(prior: Any) -> Any:
+    """A ``torch.distributions`` distribution with Pyro's interface (callable, ``expand``).
+
+    ``pyro.sample`` calls its distribution, which a plain torch distribution is not; the
+    same object with Pyro's mixin (the same parameters, nothing copied but the reference)
+    is. Pyro distributions and anything else are returned unchanged.
+    """
+    if not isinstance(prior, torch.distributions.Distribution) or isinstance(
+        prior, TorchDistributionMixin
+    ):
+        return prior
+    kind = type(prior)
+    if kind not in _WRAPPED:  # Pyro's own classes of the same names keep other state
+        _WRAPPED[kind] = type(kind.__name__, (kind, TorchDistributionMixin), {})
+    out = copy.copy(prior)
+    out.__class__ = _WRAPPED[kind]
+    return out
+
+
+_WRAPPED: dict[type, type] = {}
+
+
+def parse_prior(text: str, goal_range: tuple[float, float]) -> dist.Distribution | None:
+    """The prior a text names (:data:`PRIOR_SYNTAX`), over the goal range ``(lo, hi)``.
+
+    * ``uniform``: uniform over the range (``None``: the default);
+    * ``uniform:A,B``: ``Uniform(A, B)``, inside the range;
+    * ``beta:A,B``: ``Beta(A, B)`` scaled to the range (``beta:1,3`` favours small goals).
+
+    Raises:
+        ValueError: one line naming the syntax, for anything else.
+    """
+    head, _, rest = str(text).strip().lower().partition(":")
+    lo, hi = map(float, goal_range)
+    if head == "uniform" and not rest:
+        return None
+    try:
+        args = [float(x) for x in rest.split(",")] if rest else []
+    except ValueError:
+        args = []
+    if head in ("uniform", "beta") and len(args) == 2 and all(np.isfinite(args)):
+        a, b = args
+        if head == "beta" and a > 0 and b > 0:
+            return ScaledBeta(a, b, lo, hi)
+        tol = _tolerance(lo, hi)
+        if head == "uniform" and lo - tol <= a < b <= hi + tol:
+            return dist.Uniform(torch.tensor(a, dtype=DTYPE), torch.tensor(b, dtype=DTYPE))
+    raise ValueError(
+        f"cannot read the prior {text!r}: use {PRIOR_SYNTAX} (beta: A, B > 0, scaled to "
+        f"[{lo:g}, {hi:g}]; uniform: {lo:g} <= A < B <= {hi:g})"
+    )
+
+
 def resolve_prior(prior: Any, name: str, grid: np.ndarray) -> dist.Distribution:
-    """The distribution a user's prior argument stands for (``None``/"uniform" -> uniform).
+    """The distribution a user's prior argument stands for (``None``/"uniform" -> uniform;
+    another text as :func:`parse_prior` reads it; a torch distribution through
+    :func:`as_pyro`).
 
     Raises:
         ValueError: for an unknown prior name.
     """
-    if prior is None or (isinstance(prior, str) and prior.lower() == "uniform"):
+    if prior is None or (isinstance(prior, str) and prior.strip().lower() == "uniform"):
         if len(grid) == 1:
             return dist.Categorical(torch.ones(1, dtype=DTYPE))
         return dist.Uniform(torch.tensor(grid[0], dtype=DTYPE), torch.tensor(grid[-1], dtype=DTYPE))
     if isinstance(prior, str):
+        if ":" in prior:
+            return resolve_prior(parse_prior(prior, (grid[0], grid[-1])), name, grid)
         raise ValueError(
-            f"unknown prior {prior!r} for {name}; use one of {', '.join(PRIOR_NAMES)} or a "
-            f"distribution (e.g. ScaledBeta, Uniform, Categorical on the grid)"
+            f"unknown prior {prior!r} for {name}; use one of {', '.join(PRIOR_NAMES)}, "
+            f"{PRIOR_SYNTAX}, or a distribution (e.g. ScaledBeta, Uniform, Categorical on the "
+            f"grid)"
         )
-    return prior
+    return as_pyro(prior)
 
 
 def check_prior(prior: Any, name: str, grid: np.ndarray) -> dist.Distribution:
@@ -124,7 +207,8 @@ def check_prior(prior: Any, name: str, grid: np.ndarray) -> dist.Distribution:
             f"range [{lo:g}, {hi:g}]; use a bounded continuous prior (e.g. Uniform, ScaledBeta) "
             f"or a Categorical on the grid"
         )
-    if lower < lo - 1e-9 or upper > hi + 1e-9:
+    tol = _tolerance(lo, hi)
+    if lower < lo - tol or upper > hi + tol:
         raise ValueError(
             f"prior of {name} has support [{lower:g}, {upper:g}], outside the parameter's range "
             f"[{lo:g}, {hi:g}] covered by the likelihood"
@@ -149,13 +233,15 @@ def grid_prior_probs(prior: dist.Distribution, name: str, grid: np.ndarray) -> t
 
     The support is taken as closed: a grid point on an end of the interval gets the
     density's one-sided limit there (``Uniform(0, 0.9).log_prob(0.9)`` is ``-inf`` in torch,
-    yet the uniform prior gives G = 0.9 the same mass as every other grid point).
+    yet the uniform prior gives G = 0.9 the same mass as every other grid point). Grid
+    points outside the support (beyond a float32 tolerance) get zero mass, so a prior
+    narrower than a given table's grid works on the grid engine as on the others.
 
     Returns:
         ``(n,)`` probabilities summing to one.
 
     Raises:
-        ValueError: if a grid point lies outside the prior's support or all have zero mass.
+        ValueError: if every grid point has zero mass.
     """
     if isinstance(prior, torch.distributions.Categorical):
         return prior.probs.to(DTYPE) / prior.probs.sum()
@@ -163,14 +249,26 @@ def grid_prior_probs(prior: dist.Distribution, name: str, grid: np.ndarray) -> t
     lower, upper = support_bounds(prior)
     lo = -np.inf if lower is None else lower
     hi = np.inf if upper is None else upper
-    outside = (g < lo - 1e-9) | (g > hi + 1e-9)
-    if bool(outside.any()):
-        bad = grid[outside.numpy()]
-        raise ValueError(f"grid points of {name} outside the prior's support: {bad.tolist()}")
+    tol = _tolerance(lo, hi) if np.isfinite(lo) and np.isfinite(hi) else 1e-9
+    outside = (g < lo - tol) | (g > hi + tol)
+    if bool(outside.all()):
+        raise ValueError(
+            f"the prior of {name} (support [{lo:g}, {hi:g}]) gives zero mass to every grid "
+            f"point of {name} ({float(grid[0]):g} ... {float(grid[-1]):g})"
+        )
     if np.isfinite(lo) and np.isfinite(hi):
         eps = 1e-6 * (hi - lo)  # above float32 resolution (Uniform(0.0, 0.9) is float32)
         g = g.clamp(lo + eps, hi - eps)
-    logp = prior.log_prob(g).to(DTYPE)
+    logp = prior.log_prob(g.to(_dtype(prior))).to(DTYPE)
+    logp = torch.where(outside, torch.tensor(-torch.inf, dtype=DTYPE), logp)
     if not torch.isfinite(logp).any():
         raise ValueError(f"the prior of {name} gives zero mass to every grid point")
     return torch.softmax(logp, 0)
+
+
+def _dtype(prior: dist.Distribution) -> torch.dtype:
+    """The floating dtype of a distribution's parameters (float32 for ``Uniform(0., 0.9)``)."""
+    for value in vars(prior).values():
+        if isinstance(value, torch.Tensor) and value.is_floating_point():
+            return value.dtype
+    return DTYPE

@@ -11,6 +11,7 @@ Pure: no I/O; imports no model or experiment.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -170,13 +171,18 @@ class GoalPosterior:
             raise ValueError(f"unknown latent {name!r}; have {self.names}")
         return self.values[name]
 
+    def _mass(self, mask: np.ndarray) -> float:
+        """Posterior mass of the atoms in ``mask``: an exactly rounded sum clipped to
+        ``[0, 1]`` (a plain sum of normalised weights can print ``1.0000000000000002``)."""
+        return min(max(math.fsum(self.weights[mask]), 0.0), 1.0)
+
     def cdf(self, x: float, name: str | None = None) -> float:
         """``P(name <= x)``."""
-        return float(self.weights[self._v(name) <= x].sum())
+        return self._mass(self._v(name) <= x)
 
     def prob_below(self, x: float, name: str | None = None) -> float:
         """``P(name < x)`` (strict)."""
-        return float(self.weights[self._v(name) < x].sum())
+        return self._mass(self._v(name) < x)
 
     def prob_infeasible(self) -> float:
         """P(the goal lies in the body's infeasible region); for the pendulum P(G < theta_min).
@@ -187,7 +193,7 @@ class GoalPosterior:
         if self.infeasible is None:
             raise ValueError("this posterior's model declares no infeasible region")
         mask = np.asarray(self.infeasible(self.values), dtype=bool).reshape(-1)
-        return float(self.weights[mask].sum())
+        return self._mass(mask)
 
     def mean(self, name: str | None = None) -> float:
         """Posterior mean of a latent (the target by default)."""

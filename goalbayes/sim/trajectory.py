@@ -29,6 +29,24 @@ from goalbayes.sim.dynamics import energy, wrap_angle
 __all__ = ["Trajectory", "onsets", "one_trial", "read_npz", "start_index", "write_npz"]
 
 
+def _brief(obj: Any) -> str:
+    """``Name(field=value, ...)`` of a parameter dataclass, a batched (tensor) field shown as
+    ``<B values lo..hi>``."""
+    import dataclasses
+
+    if not dataclasses.is_dataclass(obj):
+        return type(obj).__name__
+    parts = []
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, torch.Tensor) and v.numel() > 1:
+            lo, hi = float(v.min()), float(v.max())
+            parts.append(f"{f.name}=<{v.numel()} values {lo:.4g}..{hi:.4g}>")
+        elif isinstance(v, (torch.Tensor, float, int)):
+            parts.append(f"{f.name}={float(v):.4g}")
+    return f"{type(obj).__name__}({', '.join(parts)})"
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """Simulated states of one call to :func:`~goalbayes.sim.simulate`.
@@ -83,6 +101,14 @@ class Trajectory:
         if t.ndim == 0:
             return t
         return t.reshape(-1, *([1] * (self.theta.ndim - 1)))
+
+    def __repr__(self) -> str:
+        """One line: shape, dt, time span, body and controller (no tensor dumps)."""
+        span = f"{float(self.time[0]):g}..{float(self.time[-1]):g} s" if self.num_steps else "empty"
+        return (
+            f"Trajectory(batch={self.batch_shape}, steps={self.num_steps}, dt={self.dt:g}, "
+            f"time={span}, body={_brief(self.body)}, controller={_brief(self.controller)})"
+        )
 
     # -- derived -------------------------------------------------------------
     @property

@@ -221,8 +221,8 @@ def test_user_errors(failed):
         infer_goal(demo, table=tab, engine="mcmc")
     with pytest.raises(ValueError, match="model"):
         infer_goal(demo, table=tab, model="nope")
-    with pytest.raises(ValueError, match="outside the prior's support"):
-        infer_goal(demo, table=tab, prior=dist.Uniform(0.0, 0.5))
+    with pytest.raises(ValueError, match="outside the parameter's range"):
+        infer_goal(demo, table=tab, prior=dist.Uniform(0.0, 1.5))
     with pytest.raises(ValueError, match="svi_steps"):
         infer_goal(demo, table=tab, engine="svi", svi_steps=0)
     with pytest.raises(ValueError, match="num_samples"):

@@ -1,0 +1,41 @@
+"""Small things a new user meets: a short Trajectory repr, a quick command line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import torch
+
+from goalbayes.sim import EnergyController, Pendulum, simulate
+
+
+def test_trajectory_repr_is_one_short_line():
+    traj = simulate(
+        Pendulum(theta_min=0.39), EnergyController(torch.linspace(0.0, 0.9, 19)),
+        duration=2.0, num_trials=2, seed=0,
+    )  # fmt: skip
+    text = repr(traj)
+    assert "\n" not in text and len(text) < 300, text
+    assert "batch=(19, 2)" in text and "steps=200" in text and "dt=0.01" in text
+    assert "goal=<19 values 0..0.9>" in text and "theta_min=0.39" in text
+    assert "tensor(" not in text
+
+
+def _modules_after(argv: list[str]) -> dict:
+    """Run the CLI's main in a fresh interpreter; the set of heavy modules it imported."""
+    code = (
+        "import json, sys, contextlib, io\n"
+        "from goalbayes.cli import main\n"
+        "out = io.StringIO()\n"
+        "with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()) as e:\n"
+        f"    rc = main({argv!r})\n"
+        "heavy = sorted(m for m in ('torch', 'pyro', 'arviz', 'numba', 'matplotlib', 'scipy',"
+        " 'sklearn', 'pandas') if m in sys.modules)\n"
+        "print(json.dumps({'rc': rc, 'heavy': heavy, 'err': e.getvalue(), 'out': out.getvalue()}))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
