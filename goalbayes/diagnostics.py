@@ -4,12 +4,23 @@
   log_likelihood (per observation), observed_data, constant_data and, when the posterior
   carries a predictive simulator, prior_predictive and posterior_predictive (so
   ``az.plot_ppc`` and ``az.plot_loo_pit`` work). Grid and importance posteriors are
-  weighted atoms; arviz needs draws, so they are resampled (seeded, i.i.d.) into
-  ``num_chains x num_draws`` draws. For a grid posterior the exact weights, the atoms and
-  the per-atom x per-observation log-likelihood table are kept in ``constant_data`` (so
+  weighted atoms; arviz needs draws, so they are resampled (seeded, i.i.d.). No engine
+  here is a Markov chain, so the draws are stored as **one chain** by default: arviz'
+  ``r_hat`` (which compares chains) is NaN, and ``ess_bulk`` is about the number of draws,
+  the effective size of an i.i.d. resample (the Monte-Carlo error of estimates computed
+  from the draws), not a convergence diagnostic. For a grid posterior the exact numbers
+  are :meth:`~goalbayes.inference.GoalPosterior.summary`'s; the posterior group's
+  ``attrs["chain_statistics"]`` says so. For a grid posterior the exact weights, the atoms
+  and the per-atom x per-observation log-likelihood table are kept in ``constant_data`` (so
   exact LOO can be recomputed from the saved file), and every latent also appears as the
-  integer grid index ``<name>_index``, which arviz plots as bars: r_hat and ess of
-  resampled grid atoms carry no information. Run settings go to ``attrs``.
+  integer grid index ``<name>_index``, which arviz plots as bars. Scalar observables (one
+  value per recording, e.g. ``hits_per_minute``, ``mean_energy``) are not observed_data,
+  where ``az.plot_ppc`` would draw an empty panel (a density of one value): their
+  predictive draws are in posterior_predictive / prior_predictive (dims ``(chain,
+  draw)``) and their observed value in ``constant_data["observed_<name>"]``; plot one with
+  ``az.plot_posterior(idata.posterior_predictive, var_names=[name], ref_val=...)``. Run
+  settings go to ``attrs``, with the log evidence and the hash of the observed series
+  (``observation_sha256``, which :func:`compare` uses to decide "same recording").
 * :func:`exact_loo` -- leave-one-out on a grid posterior computed exactly,
   ``log p(y_i | y_-i) = -log sum_g p(g | y) exp(-log p(y_i | g, y_-i))`` (no PSIS), from a
   posterior or a saved InferenceData, as an ``arviz.ELPDData``.
@@ -43,6 +54,26 @@ GRID_NOTE = (
     "grid posterior: draws are i.i.d. resamples of exact grid weights; r_hat and ess carry "
     "no information; <name>_index is the grid index (discrete)"
 )
+#: ``attrs["chain_statistics"]`` of the posterior group.
+CHAIN_NOTE = (
+    "none: the draws are i.i.d. (resampled atoms or guide draws), stored as one chain; r_hat "
+    "is undefined and ess is the size of the resample, not a convergence diagnostic"
+)
+#: Where a run records the hash of the observed series (attrs / settings).
+OBSERVATION_HASH = "observation_sha256"
+
+
+def series_hash(*arrays: Any) -> str:
+    """A short SHA-256 of raw observed arrays (as float64 bytes, with their shapes): what
+    makes two runs "the same recording" whatever each run assumed about the body."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for a in arrays:
+        a = np.ascontiguousarray(np.asarray(a, dtype=np.float64))
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()[:16]
 
 
 def _az():
@@ -70,8 +101,8 @@ def _flat_settings(settings: Mapping[str, Any]) -> dict[str, Any]:
 def to_inference_data(
     posterior: Any,
     *,
-    num_draws: int = 500,
-    num_chains: int = 4,
+    num_draws: int = 2000,
+    num_chains: int = 1,
     seed: int = 0,
     observed: Mapping[str, np.ndarray] | None = None,
     predictive: bool = True,
@@ -80,7 +111,8 @@ def to_inference_data(
 
     Args:
         posterior: The posterior (any engine).
-        num_draws, num_chains: Draws per chain of the resampled posterior and prior.
+        num_draws, num_chains: Draws per chain of the resampled posterior and prior
+            (i.i.d.; default one chain of 2000, see the module docstring).
         seed: Seed of the resampling and of the predictive simulations.
         observed: Observed data (default: the posterior's ``observed``, else
             ``observation_counts`` from constant_data).
@@ -110,6 +142,10 @@ def to_inference_data(
     site = posterior.settings.get("observation_site", "y")
     attrs = {"engine": posterior.engine, "target": posterior.target}
     attrs.update({f"setting_{k}": v for k, v in _flat_settings(posterior.settings).items()})
+    if np.isfinite(posterior.log_evidence):
+        attrs["log_evidence"] = float(posterior.log_evidence)
+    if OBSERVATION_HASH in posterior.settings:
+        attrs[OBSERVATION_HASH] = str(posterior.settings[OBSERVATION_HASH])
     if posterior.engine == "grid":
         const["grid_posterior"] = np.asarray(posterior.weights)
         const["grid_prior"] = np.asarray(posterior.prior_weights)
@@ -133,6 +169,15 @@ def to_inference_data(
             groups[group] = {
                 k: np.asarray(v).reshape(*shape, *np.shape(v)[1:]) for k, v in sim.items()
             }
+    # one value per recording: predictive draws (chain, draw), observed value to constant_data
+    observed = dict(observed)
+    scored = {site, *getattr(posterior, "site_log_lik", {})}
+    scalars = {}
+    for k in [k for k, v in observed.items() if np.size(v) == 1 and k not in scored]:
+        scalars[f"observed_{k}"] = float(np.asarray(observed.pop(k)).reshape(()))
+        for g in groups.values():
+            if k in g and g[k].size == n:
+                g[k] = g[k].reshape(shape)
     n_obs = ll.shape[-1]
     coords = {"observation": np.arange(n_obs)}
     dims: dict[str, list[str]] = {site: ["observation"]}
@@ -147,17 +192,26 @@ def to_inference_data(
             dims[k] = ["atom"]
         elif k == "atom_log_lik":
             dims[k] = ["atom", "observation"]
-    return az.from_dict(
+    idata = az.from_dict(
         posterior=post,
         prior=prior,
         log_likelihood={site: ll},
-        observed_data=dict(observed),
+        observed_data=observed,
         constant_data=const,
         coords=coords,
         dims=dims,
         attrs=attrs,
         **groups,
     )
+    idata.posterior.attrs["chain_statistics"] = CHAIN_NOTE
+    if scalars:  # 0-d variables (az.from_dict would give each a dimension of length 1)
+        if not hasattr(idata, "constant_data"):
+            import xarray as xr
+
+            idata.add_groups(constant_data=xr.Dataset())
+        for k, v in scalars.items():
+            idata.constant_data[k] = ((), v)
+    return idata
 
 
 def psis_loo(idata: Any):
@@ -243,18 +297,48 @@ def exact_loo(posterior: Any, idata: Any | None = None, sites: Sequence[str] | N
 
 
 def _observed(model: Any) -> dict[str, np.ndarray] | None:
-    obs = getattr(model, "observed", None)
-    if isinstance(obs, Mapping) and obs:
-        return {k: np.asarray(v) for k, v in obs.items()}
-    if hasattr(model, "observed_data"):
-        return {k: model.observed_data[k].values for k in model.observed_data.data_vars}
-    const = getattr(model, "constant_data", None)
-    if isinstance(const, Mapping) and "observation_counts" in const:
-        return {"y": np.asarray(const["observation_counts"])}
+    """The observations a model scores (scalar summaries of the recording left out: they
+    are derived under each run's assumed body, e.g. hits_per_minute under its barrier)."""
+    obs = None
+    if isinstance(getattr(model, "observed", None), Mapping) and model.observed:
+        obs = {k: np.asarray(v) for k, v in model.observed.items()}
+    elif hasattr(model, "observed_data"):
+        obs = {k: model.observed_data[k].values for k in model.observed_data.data_vars}
+    else:
+        const = getattr(model, "constant_data", None)
+        if isinstance(const, Mapping) and "observation_counts" in const:
+            obs = {"y": np.asarray(const["observation_counts"])}
+    if obs is None:
+        return None
+    return {k: v for k, v in obs.items() if np.size(v) != 1} or obs
+
+
+def observation_hash(model: Any) -> str | None:
+    """The hash of the raw observed series a posterior or saved InferenceData was computed
+    from (``settings`` / ``attrs`` :data:`OBSERVATION_HASH`), or ``None``."""
+    settings = getattr(model, "settings", None)
+    if isinstance(settings, Mapping) and OBSERVATION_HASH in settings:
+        return str(settings[OBSERVATION_HASH])
+    attrs = getattr(model, "attrs", None)
+    if isinstance(attrs, Mapping) and OBSERVATION_HASH in attrs:
+        return str(attrs[OBSERVATION_HASH])
     return None
 
 
 def _check_same_data(models: Mapping[str, Any], keys: Sequence[str] | None = None) -> None:
+    """Refuse models of different recordings (by the hash of the raw series, when every
+    model records one), or of different observations of the same recording."""
+    hashes = {name: observation_hash(m) for name, m in models.items()}
+    known = {k: h for k, h in hashes.items() if h is not None}
+    if len(set(known.values())) > 1:
+        (a, ha), *rest = known.items()
+        b, hb = next((k, h) for k, h in rest if h != ha)
+        raise ValueError(
+            f"models observe different recordings: {a!r} was computed from the series "
+            f"{ha} and {b!r} from {hb} (compare hypotheses about one recording)"
+        )
+    one_recording = len(known) == len(models) > 1
+    same = " (the same recording, observed differently: other symbol settings?)" * one_recording
     ref_name, ref = None, None
     for name, m in models.items():
         obs = _observed(m)
@@ -269,23 +353,42 @@ def _check_same_data(models: Mapping[str, Any], keys: Sequence[str] | None = Non
             if k not in ref or k not in obs:
                 raise ValueError(
                     f"models observe different data: {k!r} is observed by only one of "
-                    f"{ref_name!r} and {name!r}"
+                    f"{ref_name!r} and {name!r}{same}"
                 )
             a, b = ref[k], obs[k]
             if a.shape != b.shape:
                 raise ValueError(
                     f"models observe different data: {k!r} has shape {a.shape} in "
-                    f"{ref_name!r} but {b.shape} in {name!r}"
+                    f"{ref_name!r} but {b.shape} in {name!r}{same}"
                 )
             if not np.array_equal(a, b):
                 raise ValueError(
                     f"models observe different data: {k!r} differs between {ref_name!r} and "
-                    f"{name!r} ({int(np.sum(a != b))} of {a.size} values)"
+                    f"{name!r} ({int(np.sum(a != b))} of {a.size} values){same}"
                 )
+
+
+def _exact_log_evidence(model: Any) -> float | None:
+    """``log p(data)`` of a grid posterior (exact), from the object or a saved file."""
+    if getattr(model, "engine", None) == "grid":
+        value = getattr(model, "log_evidence", None)
+    else:
+        attrs = getattr(model, "attrs", None)
+        if not isinstance(attrs, Mapping) or attrs.get("engine") != "grid":
+            return None
+        value = attrs.get("log_evidence")
+    return float(value) if value is not None and np.isfinite(value) else None
 
 
 def compare(models: Mapping[str, Any], *, exact: bool = True, sites: Sequence[str] | None = None):
     """``az.compare`` of alternative models of the same observations.
+
+    Two models may differ in anything but the recording: e.g. two barriers (``goalbayes
+    infer a.csv`` and ``goalbayes infer a.csv --theta-min 0.3``) are two hypotheses about
+    one series. "The same recording" is decided by the hash of the raw series each
+    posterior records (:func:`observation_hash`), and the scored observations must agree
+    too; scalar summaries derived under a run's assumptions (``hits_per_minute`` under its
+    barrier) are not compared.
 
     Args:
         models: ``name -> GoalPosterior``, an InferenceData (a saved ``posterior.nc``) or an
@@ -298,11 +401,17 @@ def compare(models: Mapping[str, Any], *, exact: bool = True, sites: Sequence[st
             transition counts; only these sites' observed data must agree.
 
     Returns:
-        The ``az.compare`` DataFrame (ranked by elpd_loo).
+        The ``az.compare`` DataFrame (ranked by elpd_loo). ``weight`` is arviz' stacking
+        weight: the mixture of the models that best predicts a left-out observation, not
+        the probability that a model is true. When every model is a grid posterior
+        (exact marginal likelihood ``log p(y | model)``), two columns are added:
+        ``log_evidence`` and ``p_model``, the posterior probability of each model at equal
+        prior odds (ratios of ``p_model`` are the Bayes factors).
 
     Raises:
-        ValueError: with one line naming the difference, when the models' observed data
-            differ (names, shapes or values), or their numbers of observations do.
+        ValueError: with one line naming the difference, when the models' recordings or
+            observed data differ (names, shapes or values), or their numbers of
+            observations do.
     """
     az = _az()
     _check_same_data(models, sites)
@@ -324,7 +433,13 @@ def compare(models: Mapping[str, Any], *, exact: bool = True, sites: Sequence[st
     n_obs = {len(np.asarray(e["loo_i"])) for e in elpds.values()}
     if len(n_obs) > 1:
         raise ValueError(f"models must score the same observations, got counts {sorted(n_obs)}")
-    return az.compare(elpds, ic="loo")
+    table = az.compare(elpds, ic="loo")
+    evidence = {name: _exact_log_evidence(m) for name, m in models.items()}
+    if sites is None and all(v is not None for v in evidence.values()):
+        le = np.array([evidence[name] for name in table.index])
+        table["log_evidence"] = le
+        table["p_model"] = np.exp(le - logsumexp(le))
+    return table
 
 
 # --------------------------------------------------------------------------- SBC

@@ -41,6 +41,7 @@ from pyro.infer import Predictive
 from pyro.ops.indexing import Vindex
 
 from goalbayes._validation import check_choice, check_int
+from goalbayes.diagnostics import OBSERVATION_HASH, series_hash
 from goalbayes.inference import (
     GoalPosterior,
     enumerate_posterior,
@@ -395,6 +396,7 @@ def infer_goal(
     if model != "dof":
         post.observed |= {"apex": table.kinematic.apex, "hit": table.kinematic.hit.astype(np.int64)}
     post.predictive = _predictive_fn(demonstration, table, imitator)
+    post.settings[OBSERVATION_HASH] = _series_hash(demonstration)
     return post
 
 
@@ -511,6 +513,7 @@ def _infer_body_goal(
     post.infeasible = infeasible
     post.observed = _count_variables(table.observation_counts)
     post.predictive = lambda draws, s: _count_variables(_predicted_counts(table, draws, s))
+    post.settings[OBSERVATION_HASH] = _series_hash(demonstration)
     return post
 
 
@@ -539,7 +542,64 @@ def _infer_user_model(
     tm = float((demonstration.body if body is None else body).theta_min)
     post.infeasible = lambda v: np.asarray(v["G"]) < np.asarray(v.get("theta_min", tm)) - 1e-9
     post.settings.update(engine=engine, model=getattr(program, "__name__", "user model"))
+    post.settings[OBSERVATION_HASH] = _series_hash(demonstration)
+    post.observed, post.predictive = _user_predictive(program, demonstration, kwargs)
     return post
+
+
+def _user_predictive(program: Callable[..., Any], demonstration: Any, kwargs: Mapping[str, Any]):
+    """A user's program's observed sites and a predictive of them (``pyro.infer.Predictive``
+    on the program, conditioned on latent draws), for arviz' observed_data and predictive
+    groups. Enumerated latents are given as the index of their ``infer["values"]``;
+    ``pyro.factor`` sites (no distribution to draw from) are left out."""
+    with pyro.poutine.block():
+        trace = pyro.poutine.trace(program).get_trace(demonstration, **kwargs)
+    observed, grids = {}, {}
+    for name, site in trace.nodes.items():
+        if site["type"] != "sample":
+            continue
+        if site["is_observed"]:
+            if not isinstance(site["fn"], dist.Unit):
+                observed[name] = site["value"].detach().cpu().numpy()
+        elif site["infer"].get("values") is not None:
+            grids[name] = np.asarray(site["infer"]["values"], dtype=np.float64).reshape(-1)
+
+    def predict(draws: Mapping[str, np.ndarray], seed: int) -> dict[str, np.ndarray]:
+        samples = {}
+        for k, v in draws.items():
+            v = np.asarray(v)
+            if k in grids:  # the enumerated site samples the index of its grid value
+                samples[k] = torch.as_tensor(np.abs(grids[k][None] - v[:, None]).argmin(-1))
+            else:
+                samples[k] = torch.as_tensor(v, dtype=DTYPE)
+        out = None
+        for parallel in (True, False):  # vectorised if the program broadcasts, else a loop
+            pyro.set_rng_seed(seed)
+            pred = Predictive(
+                program, posterior_samples=samples, return_sites=list(observed), parallel=parallel
+            )
+            try:
+                out = pred(demonstration, **kwargs)
+                break
+            except (RuntimeError, ValueError, IndexError):
+                if not parallel:
+                    raise
+        n = len(next(iter(samples.values())))
+        return {
+            k: v.detach().cpu().numpy().reshape(n, *np.shape(observed[k]))
+            for k, v in out.items()
+            if k in observed
+        }
+
+    return observed, (predict if observed else None)
+
+
+def _series_hash(demonstration: Any) -> str:
+    """The hash of the raw observed series (times and angles, or joint angles)."""
+    states = getattr(demonstration, "theta", None)
+    if states is None:
+        states = getattr(demonstration, "q", None)
+    return series_hash(demonstration.time.numpy(), np.asarray(states))
 
 
 def _goal_axes(grid, prior_g) -> dict[str, np.ndarray]:

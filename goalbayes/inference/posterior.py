@@ -315,5 +315,82 @@ class GoalPosterior:
 
         return to_inference_data(self, **kwargs)
 
+    def loo(self):
+        """Leave-one-out as an ``arviz.ELPDData`` (``az.compare`` takes it).
+
+        For a grid posterior the exact LOO (:func:`goalbayes.diagnostics.exact_loo`): each
+        observation's predictive density given all the others, summed over the grid, no
+        importance sampling, so no Pareto k warning. ``az.loo`` on the resampled grid
+        atoms of :meth:`to_inference_data` is PSIS on a few distinct atoms and flags most
+        Pareto k > 1 for the same elpd. Other engines: PSIS-LOO (``az.loo``, arviz'
+        warnings shown).
+        """
+        from goalbayes.diagnostics import exact_loo, psis_loo
+
+        if self.engine == "grid":
+            return exact_loo(self)
+        return psis_loo(self.to_inference_data(predictive=False))
+
+    def plot(
+        self,
+        ax: Any = None,
+        *,
+        name: str | None = None,
+        bound: float | None = None,
+        hdi_prob: float = 0.94,
+        prior: bool = True,
+    ):
+        """The posterior of one latent as the demo figure draws it (not ``az.plot_posterior``,
+        which draws a comb of kernel bumps over a grid's resampled atoms).
+
+        A grid posterior: its probability mass at each grid point (bars) and the prior's
+        (line); a sampling engine's: a weighted histogram of the atoms, as a density. The
+        barrier ``bound`` (default: the body's ``theta_min`` for the goal, when the model
+        recorded it) as a dashed line, the ``hdi_prob`` HDI shaded, ``P(< bound)`` in the
+        legend.
+
+        Args:
+            ax: A matplotlib Axes (default: a new figure's).
+            name: The latent (default: the target).
+            bound: The barrier to draw; ``None``: the recorded ``theta_min`` (target only).
+            hdi_prob: Mass of the shaded interval.
+            prior: Also draw the prior (grid posteriors).
+
+        Returns:
+            The Axes.
+        """
+        import matplotlib.pyplot as plt
+
+        name = self.target if name is None else name
+        v = self._v(name)
+        if ax is None:
+            _, ax = plt.subplots(figsize=(5, 3.4), constrained_layout=True)
+        if bound is None and name == self.target:
+            body = self.settings.get("body")
+            tm = body.get("theta_min") if isinstance(body, Mapping) else None
+            bound = float(tm) if tm is not None and float(tm) > 0 else None
+        lo, hi = self.hdi(hdi_prob, name)
+        ax.axvspan(lo, hi, color="C0", alpha=0.12, lw=0, label=f"{100 * hdi_prob:g} % HDI")
+        if self.engine == "grid":
+            xs, ps = self.marginal(name)
+            width = 0.8 * float(np.min(np.diff(xs))) if len(xs) > 1 else 0.04
+            ax.bar(xs, ps, width=width, color="C0", label="posterior")
+            if prior:
+                pv = np.asarray(self.prior_values[name])
+                pu, inv = np.unique(pv, return_inverse=True)
+                pp = np.bincount(inv, weights=self.prior_weights, minlength=len(pu))
+                ax.plot(pu, pp, "o-", ms=2, c="C7", lw=1, label="prior")
+            ylabel = "probability"
+        else:
+            ax.hist(v, bins=40, weights=self.weights, density=True, color="C0", alpha=0.8,
+                    label=f"posterior ({self.engine})")  # fmt: skip
+            ylabel = "density"
+        if bound is not None:
+            p = self.prob_below(bound - 1e-9, name)
+            ax.axvline(bound, ls="--", c="k", lw=1, label=f"barrier {bound:.3f}: P(<) = {p:.3f}")
+        ax.set(xlabel=f"{name}" + (" (rad)" if name == "G" else ""), ylabel=ylabel)
+        ax.legend(fontsize=8)
+        return ax
+
 
 Posterior = GoalPosterior

@@ -305,7 +305,11 @@ def test_predictive_groups_and_plots(failed_post, tmp_path):
     assert "setting_engine" in idata.attrs and not any(
         k.startswith("setting_") for k in idata.constant_data.data_vars
     )
-    az.plot_ppc(idata, var_names=["hits_per_minute"])
+    # one value per recording: not observed_data (plot_ppc would draw an empty panel)
+    assert "hits_per_minute" not in idata.observed_data
+    assert pp["hits_per_minute"].shape == (2, 40)
+    observed = float(idata.constant_data["observed_hits_per_minute"])
+    az.plot_posterior(pp, var_names=["hits_per_minute"], ref_val=observed)
     az.plot_loo_pit(idata, y="changes")
     matplotlib.pyplot.close("all")
 
