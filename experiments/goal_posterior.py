@@ -32,6 +32,12 @@ if TYPE_CHECKING:
     from goalbayes.sim import Pendulum
 
 NAME = "goal_posterior"
+#: The line under the hypothesis table (compare.txt): what its columns are and are not.
+HYPOTHESES_NOTE = (
+    "weight is a LOO stacking weight (the mix of the two hypotheses that best predicts a "
+    "left-out swing), not the probability that one is true: p_model is that, at even prior "
+    "odds (exact marginal likelihoods); P(G < theta_min) above is under the prior over all goals."
+)
 DESCRIPTION = "Posterior over the goal G of a goal-failed (or a user's observed) demonstration"
 
 
@@ -40,7 +46,8 @@ class Config(GoalEngineConfig):
     """Settings of the goal-posterior job (docs/science.md §3, §4.3; models/goal.py).
 
     Attributes:
-        demo_goal: Goal of the built-in goal-failed demonstration (rad).
+        demo_goal: Goal of the built-in goal-failed demonstration (rad); ``None`` (and
+            recorded so) when ``observed_path`` gives a user's series instead.
         observed_path: A user's angle series (CSV ``time,theta`` or NPZ) instead of it.
         observed_mass: Mass of the pendulum that produced the observed series (> 0).
         observed_length: Length of the pendulum that produced the observed series (> 0).
@@ -48,6 +55,10 @@ class Config(GoalEngineConfig):
         imitator_mass: Mass of the imitator's pendulum (> 0).
         imitator_length: Length of the imitator's pendulum (> 0).
         engine: Inference engine: grid, svi or importance.
+        model: Goal model, a name of ``goalbayes.models.goal.MODELS`` (dof: the DoF
+            dynamics, the default).
+        prior: Prior of G as text: ``uniform``, ``uniform:A,B`` or ``beta:A,B`` (Beta
+            scaled to [0, goal_max]; :func:`goalbayes.models.priors.parse_prior`).
         compare_models: Compare "goal in the infeasible region" with "goal feasible".
     """
 
@@ -65,7 +76,7 @@ class Config(GoalEngineConfig):
     }
     NEEDS_BOUND = False  # a user's series may come from a body without a bound
 
-    demo_goal: float = 0.0
+    demo_goal: float | None = 0.0
     observed_path: str | None = None
     observed_mass: float = 1.0
     observed_length: float = 1.0
@@ -73,10 +84,19 @@ class Config(GoalEngineConfig):
     imitator_mass: float = 1.0
     imitator_length: float = 1.0
     engine: str = "grid"
+    model: str = "dof"
+    prior: str = "uniform"
     compare_models: bool = True
+
+    def __post_init__(self) -> None:
+        if self.observed_path is not None:  # a user's series has no built-in goal
+            object.__setattr__(self, "demo_goal", None)
+        super().__post_init__()
 
     def validate(self) -> None:
         super().validate()
+        if self.observed_path is None and self.demo_goal is None:
+            raise ConfigError("demo_goal is needed without observed_path (e.g. 0.0)")
         for name in ("imitator_mass", "imitator_length", "observed_mass", "observed_length"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
@@ -118,8 +138,25 @@ def load_demonstration(config: Config):
     return config.demonstration(config.demo_goal, child_seed(config.seed, "demo"))
 
 
+def model_and_prior(config: Config):
+    """``(model name, prior distribution or None)`` of the config, checked (the names of
+    ``goalbayes.models.goal.MODELS``; the text of :func:`~goalbayes.models.priors
+    .parse_prior`); checked here rather than in ``validate`` so that building a config
+    imports no numerical library."""
+    from goalbayes.models.goal import MODELS
+    from goalbayes.models.priors import parse_prior
+
+    if config.model not in MODELS:
+        raise ConfigError(f"model must be one of {', '.join(MODELS)}, got {config.model!r}")
+    try:
+        return config.model, parse_prior(config.prior, (0.0, config.goal_max))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def main(config: Config, run: RunDir) -> dict:
     """Infer the goal posterior; write table, NetCDF and plot; return the summary."""
+    model, prior = model_and_prior(config)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -128,7 +165,7 @@ def main(config: Config, run: RunDir) -> dict:
     import torch
 
     from goalbayes.diagnostics import compare, to_inference_data
-    from goalbayes.models.goal import infer_goal
+    from goalbayes.models.goal import infer_goal, with_barrier
 
     stages: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -136,22 +173,39 @@ def main(config: Config, run: RunDir) -> dict:
     body = demo.body.replace(mass=config.imitator_mass, length=config.imitator_length)
     stages["demonstration"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    table = config.likelihood_table(
-        demo,
-        child_seed(config.seed, "candidates"),
-        body=body,
-    )
+    tm = config.theta_min
+    table = None
+    if model != "irl":  # the IRL model has its own likelihood (no candidate table)
+        goals = config.goals if model == "dof" else with_barrier(config.goals, tm)
+        table = config.likelihood_table(
+            demo,
+            child_seed(config.seed, "candidates"),
+            body=body,
+            axes={"G": goals},
+            progress=run.progress,
+        )
     stages["likelihood_table"] = time.perf_counter() - t0
+
+    def fit(prior_g, engine: str = "grid", tab=table):
+        """The posterior of the configured model under ``prior_g``."""
+        if tab is None:
+            return infer_goal(demo, model="irl", grid=config.goals, prior=prior_g, seed=config.seed)
+        return infer_goal(
+            demo, model=model, engine=engine, table=tab, prior=prior_g,
+            num_samples=config.num_samples, seed=config.seed, progress=run.progress,
+        )  # fmt: skip
+
     t0 = time.perf_counter()
-    post = infer_goal(
-        demo, engine=config.engine, table=table, num_samples=config.num_samples, seed=config.seed
-    )
-    grid_post = post if config.engine == "grid" else infer_goal(demo, table=table)
+    post = fit(prior, config.engine)
+    grid_post = post if config.engine == "grid" else fit(prior)
     stages["inference"] = time.perf_counter() - t0
     tm = config.theta_min
     table_df = post.summary(bounds={"G": tm})
     text = table_df.to_string(float_format=lambda v: f"{v:.4g}")
-    header = f"goal posterior ({config.engine} engine, tempering {table.tempering:.4g}):"
+    tempering = "" if table is None else f", tempering {table.tempering:.4g}"
+    header = (
+        f"goal posterior ({model} model, {config.engine} engine{tempering}, prior {config.prior}):"
+    )
     run.write_text("summary_table.txt", f"{header}\n{text}\n")
     run.write_text("summary_table.csv", table_df.to_csv())
     t0 = time.perf_counter()
@@ -162,21 +216,12 @@ def main(config: Config, run: RunDir) -> dict:
     stages["arviz"] = time.perf_counter() - t0
 
     goals, probs = grid_post.marginal("G")
-    prior_probs = np.bincount(
-        np.searchsorted(goals, grid_post.prior_values["G"]),
-        weights=grid_post.prior_weights,
-        minlength=len(goals),
-    )
     comparison = None
     if config.compare_models and np.any(goals < tm) and np.any(goals >= tm):
         below = torch.as_tensor((goals < tm - 1e-9).astype(float))
         models = {
-            "goal_in_infeasible_region": infer_goal(
-                demo, table=table, prior=dist.Categorical(below / below.sum())
-            ),
-            "goal_feasible": infer_goal(
-                demo, table=table, prior=dist.Categorical((1 - below) / (1 - below).sum())
-            ),
+            "goal_in_infeasible_region": fit(dist.Categorical(below / below.sum())),
+            "goal_feasible": fit(dist.Categorical((1 - below) / (1 - below).sum())),
         }
         cmp = compare(models)
         comparison = {
@@ -186,16 +231,14 @@ def main(config: Config, run: RunDir) -> dict:
                 "weight": float(cmp.loc[name, "weight"]),
                 "elpd_diff": float(cmp.loc[name, "elpd_diff"]),
                 "dse": float(cmp.loc[name, "dse"]),
+                "p_model": float(cmp.loc[name, "p_model"]) if "p_model" in cmp else None,
             }
             for name in cmp.index
         }
-        run.write_text("compare.txt", cmp.to_string() + "\n")
+        run.write_text("compare.txt", cmp.to_string() + "\n" + HYPOTHESES_NOTE + "\n")
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
-    width = 0.8 * (goals[1] - goals[0]) if len(goals) > 1 else 0.04
-    ax = axes[0]
-    ax.bar(goals, probs, width=width, color="C0", label="posterior (grid)")
-    ax.plot(goals, prior_probs, "o-", ms=2, c="C7", lw=1, label="prior")
+    ax = grid_post.plot(ax=axes[0], bound=tm)  # the figure post.plot() draws
     if config.engine != "grid":
         ax.hist(
             post.values["G"],
@@ -206,13 +249,8 @@ def main(config: Config, run: RunDir) -> dict:
             color="C1",
             label=f"{config.engine} (scaled)",
         )
-    ax.axvline(tm, ls="--", c="k", lw=1, label=f"bound theta_min = {tm:.3f}")
-    ax.set(
-        xlabel="goal angle G (rad)",
-        ylabel="probability",
-        title="Which goal explains the demonstration?",
-    )
-    ax.legend(fontsize=8)
+        ax.legend(fontsize=8)
+    ax.set_title("Which goal explains the demonstration?")
     ax = axes[1]
     xs = np.linspace(0, config.goal_max, 400)
     ax.plot(xs, [post.cdf(x) for x in xs], c="C0")
@@ -240,15 +278,19 @@ def main(config: Config, run: RunDir) -> dict:
         post.concentration_name: post.ess,
         "grid": goals.tolist(),
         "grid_posterior": probs.tolist(),
-        "tempering": table.tempering,
-        "implied_tempering": table.info["implied_tempering"],
-        "tempering_sensitivity": {
-            f"{tau:g}": infer_goal(demo, table=table.with_tempering(tau)).prob_below(tm - 1e-9)
+        "model": model,
+        "prior": config.prior,
+        "tempering": None if table is None else table.tempering,
+        "implied_tempering": None if table is None else table.info["implied_tempering"],
+        "tempering_sensitivity": None
+        if table is None
+        else {
+            f"{tau:g}": fit(prior, tab=table.with_tempering(tau)).prob_below(tm - 1e-9)
             for tau in (0.05, 0.1, 0.2, 0.5, 1.0)
         },
-        "mean_run_length": table.info["mean_run_length"],
-        "n_observations": table.n_obs,
-        "n_symbols": table.info["n_symbols"],
+        "mean_run_length": None if table is None else table.info["mean_run_length"],
+        "n_observations": post.log_lik.shape[1],
+        "n_symbols": None if table is None else table.info["n_symbols"],
         "comparison": comparison,
         "stage_seconds": {k: round(v, 3) for k, v in stages.items()},
         "files": ["summary_table.txt", "summary_table.csv", "posterior.nc", "goal_posterior.png"]

@@ -50,9 +50,18 @@ INFER_OPTIONS: dict[str, tuple[str, ...]] = {
     "length": ("observed_length", "demo_length", "length"),
     "dt": ("dt",),
     "trial": ("trial", "observed_trial"),
+    "model": ("model",),
+    "prior": ("prior",),
 }
 #: Columns of ``compare``'s table a user reads, in this order.
-COMPARE_COLUMNS = ("elpd_loo", "elpd_diff", "weight", "se", "dse", "warning")
+COMPARE_COLUMNS = (
+    "elpd_loo", "elpd_diff", "weight", "se", "dse", "warning", "log_evidence", "p_model",
+)  # fmt: skip
+#: The line under ``compare``'s table.
+COMPARE_NOTE = (
+    "weight: LOO stacking weight (the mix that best predicts a left-out observation), not "
+    "the probability that a model is true"
+)
 
 _DEFAULT_CACHE = "runs/.cache"
 
@@ -144,7 +153,8 @@ def _executor(args: argparse.Namespace):
 
 
 def _progress(args: argparse.Namespace) -> bool | None:
-    return False if getattr(args, "no_progress", False) else None
+    quiet = getattr(args, "no_progress", False) or getattr(args, "quiet", False)
+    return False if quiet else None
 
 
 def _check_out(out: Any) -> None:
@@ -247,8 +257,39 @@ def _cmd_infer(args: argparse.Namespace) -> int:
         overrides[field] = value
     cfg = _config(module, args, **overrides)
     run, summary = _run_module(module, cfg, args, args.out)
-    _print_result(run, summary, module)
+    if not args.quiet:
+        _print_result(run, summary, module)
+    print(_answer(summary))
+    figure, netcdf = run.path / "goal_posterior.png", run.path / "posterior.nc"
+    if figure.exists():
+        print(f"figure: {figure}")
+    if netcdf.exists():
+        print(f'posterior: az.from_netcdf("{netcdf}")')
     return 0
+
+
+def _answer(summary: dict) -> str:
+    """One sentence: the most likely side of the barrier and its posterior probability."""
+    tm = summary.get("theta_min")
+    p = summary.get("p_goal_below_theta_min")
+    mean, hdi = summary.get("posterior_mean"), summary.get("hdi_94") or [None, None]
+    where = "" if mean is None else f" (posterior mean G = {mean:.3f} rad"
+    if where and None not in hdi:
+        where += f", 94 % HDI [{hdi[0]:.3f}, {hdi[1]:.3f}]"
+    where += ")" if where else ""
+    if p is None or tm is None:
+        return f"The goal's posterior is in the summary{where}."
+    if tm <= 0:
+        return f"The body has no barrier (theta_min = 0): every goal is feasible{where}."
+    if p >= 0.5:
+        return (
+            f"The goal was most likely infeasible (beyond the barrier, theta_min = {tm:.3f}): "
+            f"P(G < theta_min) = {p:.3f}{where}."
+        )
+    return (
+        f"The goal was most likely feasible (G >= theta_min = {tm:.3f}): "
+        f"P(G >= theta_min) = {1 - p:.3f}{where}."
+    )
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
@@ -326,6 +367,17 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     table = _compare_table(files)
     columns = [c for c in COMPARE_COLUMNS if c in table.columns]
     print((table[columns] if columns else table).to_string())
+    note = COMPARE_NOTE
+    if "p_model" in table.columns:
+        note += "; p_model: posterior probability at equal prior odds (exact marginal likelihoods)"
+    print(note + ".")
+    if "log_evidence" in table.columns and len(table) == 2:
+        import math
+
+        (a, la), (b, lb) = table["log_evidence"].items()
+        diff = la - lb
+        odds = f"{math.exp(diff):.4g}" if abs(diff) < 700 else f"exp({diff:.1f})"
+        print(f"posterior odds {a} : {b} = {odds} (Bayes factor; log = {diff:.3f})")
     if out is not None:
         from goalbayes.workflow.files import atomic_write_text
 
@@ -434,6 +486,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--engine", choices=("grid", "svi", "importance"), help="inference engine (default grid)"
+    )
+    p.add_argument(
+        "--model",
+        metavar="NAME",
+        help="goal model, a name of goalbayes.models.goal.MODELS (default dof, the DoF "
+        "dynamics; an unknown name lists them)",
+    )
+    p.add_argument(
+        "--prior",
+        metavar="TEXT",
+        help="prior of G: uniform (default), uniform:A,B (inside the goal range) or beta:A,B "
+        "(Beta(A, B) scaled to the goal range; beta:1,3 favours small goals)",
+    )
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bars and no tables: only the answer, the figure and the posterior",
     )
     run_options(p)
     p.set_defaults(func=_cmd_infer)

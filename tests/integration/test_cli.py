@@ -236,7 +236,8 @@ def test_compare_two_real_runs_exactly_and_refuse_different_data(tmp_path, capsy
     assert main(["compare", str(a), str(b)]) == 0
     out = capsys.readouterr().out
     assert "nan" not in out.lower(), out
-    rows = {line.split()[0]: line.split() for line in out.splitlines()[1:] if line.strip()}
+    table = out.split("\nweight:")[0]  # the table, then the notes on its columns
+    rows = {line.split()[0]: line.split() for line in table.splitlines()[1:] if line.strip()}
     assert set(rows) == {"a", "b"}
     idata = az.from_netcdf(str(other / "posterior.nc")).copy()
     group = idata.observed_data

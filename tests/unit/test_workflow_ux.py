@@ -33,7 +33,7 @@ def _modules_after(argv: list[str]) -> dict:
         f"    rc = main({argv!r})\n"
         "heavy = sorted(m for m in ('torch', 'pyro', 'arviz', 'numba', 'matplotlib', 'scipy',"
         " 'sklearn', 'pandas') if m in sys.modules)\n"
-        "print(json.dumps({'rc': rc, 'heavy': heavy, 'err': e.getvalue(), 'out': out.getvalue()}))\n"
+        "print(json.dumps({'rc': rc, 'heavy': heavy, 'err': e.getvalue()}))\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
