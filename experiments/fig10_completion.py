@@ -27,13 +27,7 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
-from goalbayes.symbols.completion import (
-    CONDITIONS,
-    CompletionStudyConfig,
-    completion_study,
-    mixture_summary,
-    plot_curves,
-)
+from goalbayes.symbols.completion.config import CONDITIONS, CompletionStudyConfig
 from goalbayes.workflow import RunDir, report, script_main
 from goalbayes.workflow.files import write_table
 from goalbayes.workflow.timing import Timer
@@ -55,7 +49,10 @@ class Config(CompletionStudyConfig):
 
 def main(config: Config, run: RunDir) -> dict:
     """Run Fig. 10; returns ``{"conditions": {...}, ...}`` (see experiments/README.md)."""
+    # the numerical stack loads here, not when `goalbayes config` reads the Config
     import matplotlib
+
+    from goalbayes.symbols.completion.study import completion_study, mixture_summary, plot_curves
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

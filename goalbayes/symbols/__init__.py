@@ -14,34 +14,36 @@ docs/science.md §4.2-4.3. Layout:
   angular noise, natural time, an alphabet pooled over demonstration and candidates).
 """
 
-from goalbayes.symbols.invariance import (
-    angular_noise,
-    natural_step,
-    natural_time,
-    noise_factor,
-    pooled_likelihood,
-)
-from goalbayes.symbols.likelihood import (
-    DoFLikelihood,
-    Movements,
-    as_movements,
-    simulate_candidates,
-    single_swings,
-)
-from goalbayes.symbols.method import (
-    DEFAULT,
-    EXCEPTIONS,
-    TASK_SETTINGS,
-    MethodConfig,
-    MethodException,
-)
-from goalbayes.symbols.transitions import (
-    DEFAULT_PSEUDOCOUNT,
-    conditional_probabilities,
-    joint_probabilities,
-    markov_log_likelihood,
-    multinomial_log_likelihood,
-    transition_counts,
+from goalbayes._lazy import attach
+
+# name -> the submodule it lives in; loaded on first use (goalbayes._lazy)
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "invariance": (
+            "angular_noise",
+            "natural_step",
+            "natural_time",
+            "noise_factor",
+            "pooled_likelihood",
+        ),
+        "likelihood": (
+            "DoFLikelihood",
+            "Movements",
+            "as_movements",
+            "simulate_candidates",
+            "single_swings",
+        ),
+        "method": ("DEFAULT", "EXCEPTIONS", "TASK_SETTINGS", "MethodConfig", "MethodException"),
+        "transitions": (
+            "DEFAULT_PSEUDOCOUNT",
+            "conditional_probabilities",
+            "joint_probabilities",
+            "markov_log_likelihood",
+            "multinomial_log_likelihood",
+            "transition_counts",
+        ),
+    },
 )
 
 __all__ = [

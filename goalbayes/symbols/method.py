@@ -53,11 +53,16 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from numbers import Integral, Real
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from goalbayes._validation import Interval, StrOptions, validate_params
-from goalbayes.dimension import WeibullGammaMixture
-from goalbayes.dimension.selection import CRITERIA
+
+if TYPE_CHECKING:
+    from goalbayes.dimension import WeibullGammaMixture
+
+#: Model-selection criteria of ``n_components`` (those of :mod:`goalbayes.dimension.selection`,
+#: which a test holds equal); here so that a config imports no numerical library.
+CRITERIA = ("aic", "bic")
 
 __all__ = ["DEFAULT", "EXCEPTIONS", "TASK_SETTINGS", "MethodConfig", "MethodException"]
 
@@ -135,6 +140,8 @@ class MethodConfig:
 
     def mixture(self, random_state: int | None = 0) -> WeibullGammaMixture:
         """An unfitted :class:`~goalbayes.dimension.WeibullGammaMixture` with these settings."""
+        from goalbayes.dimension import WeibullGammaMixture
+
         return WeibullGammaMixture(
             n_neighbors=self.n_neighbors,
             n_components=self.n_components,

@@ -39,3 +39,24 @@ def _modules_after(argv: list[str]) -> dict:
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
     )
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_config_command_imports_no_torch():
+    # `goalbayes config NAME` reads a Config class: the numerical stack stays unloaded
+    # (import set, not time: the machine's load decides the time)
+    done = _modules_after(["config", "fig10_completion"])
+    assert done["rc"] == 0, done["err"]
+    assert not {"torch", "pyro", "arviz", "numba", "matplotlib"} & set(done["heavy"]), done
+
+
+def test_lazy_packages_export_every_name_and_the_criteria_agree():
+    import goalbayes.symbols as symbols
+    import goalbayes.symbols.completion as completion
+    from goalbayes.dimension import selection
+    from goalbayes.symbols import method
+
+    for package in (symbols, completion):
+        for name in package.__all__:
+            assert getattr(package, name) is not None, name
+        assert set(package.__all__) <= set(dir(package))
+    assert method.CRITERIA == selection.CRITERIA

@@ -24,42 +24,46 @@ alphabet pooled over demonstration and candidates; :mod:`goalbayes.symbols.invar
 :mod:`~goalbayes.symbols.completion.bodies`, notes/body_invariance_report.md).
 """
 
-from goalbayes.symbols.completion.bodies import (
-    imitator_plan,
-    observed_length,
-    pooled_demo_likelihood,
-)
-from goalbayes.symbols.completion.cells import (
-    CandidateCell,
-    ImitatorPlan,
-    add_cell_times,
-    candidate_cells,
-    candidate_seed,
-    cell_candidates,
-    completion_cells,
-    counts_cell,
-    shared_counts_cell,
-    single_shot_cell,
-    stack_counts,
-)
-from goalbayes.symbols.completion.config import (
-    BODY_INVARIANCE,
-    CONDITIONS,
-    INVARIANCE_MEASURES,
-    CompletionConfig,
-    CompletionStudyConfig,
-)
-from goalbayes.symbols.completion.study import (
-    completion_study,
-    curves_from_counts,
-    demo_likelihood,
-    demo_likelihood_fields,
-    mixture_summary,
-    model_direction,
-    plot_curves,
-    split_test,
-)
+from goalbayes._lazy import attach
 from goalbayes.workflow.timing import Timer
+
+# name -> the submodule it lives in; loaded on first use (goalbayes._lazy)
+__getattr__, __dir__ = attach(
+    __name__,
+    {
+        "bodies": ("imitator_plan", "observed_length", "pooled_demo_likelihood"),
+        "cells": (
+            "CandidateCell",
+            "ImitatorPlan",
+            "add_cell_times",
+            "candidate_cells",
+            "candidate_seed",
+            "cell_candidates",
+            "completion_cells",
+            "counts_cell",
+            "shared_counts_cell",
+            "single_shot_cell",
+            "stack_counts",
+        ),
+        "config": (
+            "BODY_INVARIANCE",
+            "CONDITIONS",
+            "INVARIANCE_MEASURES",
+            "CompletionConfig",
+            "CompletionStudyConfig",
+        ),
+        "study": (
+            "completion_study",
+            "curves_from_counts",
+            "demo_likelihood",
+            "demo_likelihood_fields",
+            "mixture_summary",
+            "model_direction",
+            "plot_curves",
+            "split_test",
+        ),
+    },
+)
 
 __all__ = [
     "BODY_INVARIANCE",

@@ -8,13 +8,16 @@ See :mod:`goalbayes.symbols.completion` (docs/science.md §3-4) and
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from goalbayes.sim import Pendulum, Trajectory
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow.config import ConfigError, DemonstrationConfig, regular_grid
 from goalbayes.workflow.seeds import child_seed
+
+if TYPE_CHECKING:
+    from goalbayes.sim import Pendulum, Trajectory
 
 __all__ = [
     "BODY_INVARIANCE",
@@ -125,6 +128,8 @@ class CompletionConfig(DemonstrationConfig):
     ) -> Pendulum:
         """The imitator's pendulum of ``condition``, with its own (hypothetical) bound and
         torque noise (default: the demonstrator's ``noise_std``)."""
+        from goalbayes.sim import Pendulum
+
         mass, length = CONDITIONS[condition]
         tm = self.theta_min if theta_min is None else theta_min
         noise = self.noise_std if noise_std is None else noise_std
