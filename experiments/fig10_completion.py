@@ -103,13 +103,29 @@ def main(config: Config, run: RunDir) -> dict:
     }
 
 
+#: What the t-test rows of report.md mean (printed under them; their label says it short).
+REPORT_NOTE = (
+    "Mimic t-test: Student t of the mimic log-likelihoods of the candidates with G < "
+    "theta_min vs those with G >= theta_min (df = number of candidate values - 2; t > 0: "
+    "the goal is placed beyond the barrier); best G: the grid goal of largest mean "
+    "log-likelihood (rad)."
+)
+
+
 def report_rows(summary: Mapping[str, Any]) -> list[report.Row]:
-    """The mimic t-test per condition, and the model direction's best G."""
+    """The mimic t-test per condition (:data:`REPORT_NOTE`), and the model direction's best
+    G."""
     rows = []
     for cond, paper in PAPER_T.items():
         rec = report.lookup(summary, "conditions", cond)
         best = report.fmt_num(report.lookup(rec, "best_goal"))
-        rows.append((f"{cond}: mimic t-test (best G)", paper, f"{report.fmt_t(rec)} ({best})"))
+        rows.append(
+            (
+                f"{cond}: mimic t-test, log-lik of G < theta_min vs G >= theta_min",
+                paper,
+                f"{report.fmt_t(rec)}; best G = {best} rad",
+            )
+        )
     for cond in PAPER_T:
         best = report.lookup(summary, "model_direction", cond, "best_goal")
         rows.append((f"{cond}: model direction best G", "(not in the paper)", report.fmt_num(best)))

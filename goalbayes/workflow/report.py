@@ -165,6 +165,9 @@ def build_report(
         lines += ["| quantity | paper | ours |", "|---|---|---|"]
         lines += [f"| {q} | {p} | {o} |" for q, p, o in rows]
         lines.append("")
+        note = getattr(entry, "REPORT_NOTE", None)  # what the rows' numbers mean
+        if isinstance(note, str) and note:
+            lines += [note, ""]
         try:
             config = json.loads((run / "config.json").read_text(encoding="utf-8"))
             seed = config.get("seed", NA)

@@ -60,3 +60,28 @@ def test_lazy_packages_export_every_name_and_the_criteria_agree():
             assert getattr(package, name) is not None, name
         assert set(package.__all__) <= set(dir(package))
     assert method.CRITERIA == selection.CRITERIA
+
+
+def test_report_explains_the_t_test_rows(tmp_path):
+    import goalbayes.experiments.fig10_completion as fig10
+    from goalbayes.workflow.report import build_report
+
+    (tmp_path / "fig10_completion").mkdir()
+    rec = {"t": 10.21, "df": 12, "best_goal": 0.15}
+    summary = {"conditions": {"same": rec}}
+    (tmp_path / "fig10_completion" / "summary.json").write_text(json.dumps(summary))
+    text = build_report(tmp_path, [fig10])
+    assert "| same: mimic t-test, log-lik of G < theta_min vs G >= theta_min |" in text
+    assert "t(12) = 10.21; best G = 0.15 rad" in text
+    assert fig10.REPORT_NOTE in text and "df = number of candidate values - 2" in text
+
+
+def test_progress_bars_on_request_and_off_by_flag(capsys):
+    from goalbayes.models.goal_table import _stage_bar
+
+    for enabled in (True, False):
+        bar = _stage_bar(enabled, 40)
+        for stage in ("simulating candidates", "symbolising candidates", "likelihood", None):
+            bar.stage(stage)
+        err = capsys.readouterr().err
+        assert ("likelihood table" in err and "4/4" in err) is enabled, err

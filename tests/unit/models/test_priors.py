@@ -100,3 +100,12 @@ def test_probabilities_are_clipped(tiny):
     post.weights = w
     post.infeasible = lambda v: np.ones(len(v["G"]), dtype=bool)
     assert post.prob_infeasible() == 1.0 and post.cdf(10.0) == 1.0 and post.prob_below(10.0) == 1.0
+
+
+def test_svi_progress_on_request_only(tiny, capsys):
+    demo, table = tiny
+    kw = dict(table=table, engine="svi", svi_steps=2, num_samples=10)
+    infer_goal(demo, progress=True, **kw)
+    assert "SVI" in capsys.readouterr().err
+    infer_goal(demo, progress=False, **kw)
+    assert "SVI" not in capsys.readouterr().err
