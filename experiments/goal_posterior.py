@@ -21,11 +21,14 @@ import dataclasses
 import os
 import sys
 import time
+from numbers import Integral, Real
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from goalbayes._validation import interval, one_of
 from goalbayes.models.settings import GoalEngineConfig
+from goalbayes.names import ENGINES
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 
 if TYPE_CHECKING:
@@ -55,7 +58,7 @@ class Config(GoalEngineConfig):
         imitator_mass: Mass of the imitator's pendulum (> 0).
         imitator_length: Length of the imitator's pendulum (> 0).
         engine: Inference engine: grid, svi or importance.
-        model: Goal model, a name of ``goalbayes.models.goal.MODELS`` (dof: the DoF
+        model: Goal model, a name of ``goalbayes.models.registry.MODELS`` (dof: the DoF
             dynamics, the default).
         prior: Prior of G as text: ``uniform``, ``uniform:A,B`` or ``beta:A,B`` (Beta
             scaled to [0, goal_max]; :func:`goalbayes.models.priors.parse_prior`).
@@ -75,6 +78,14 @@ class Config(GoalEngineConfig):
         "num_samples": 300,
     }
     NEEDS_BOUND = False  # a user's series may come from a body without a bound
+    _parameter_constraints = {
+        "observed_mass": interval(Real, 0, None, closed="neither"),
+        "observed_length": interval(Real, 0, None, closed="neither"),
+        "observed_trial": [interval(Integral, 0, None, closed="left"), None],
+        "imitator_mass": interval(Real, 0, None, closed="neither"),
+        "imitator_length": interval(Real, 0, None, closed="neither"),
+        "engine": one_of(*ENGINES),
+    }
 
     demo_goal: float | None = 0.0
     observed_path: str | None = None
@@ -97,13 +108,6 @@ class Config(GoalEngineConfig):
         super().validate()
         if self.observed_path is None and self.demo_goal is None:
             raise ConfigError("demo_goal is needed without observed_path (e.g. 0.0)")
-        for name in ("imitator_mass", "imitator_length", "observed_mass", "observed_length"):
-            if getattr(self, name) <= 0:
-                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.observed_trial is not None and self.observed_trial < 0:
-            raise ConfigError(f"observed_trial must be >= 0, got {self.observed_trial}")
-        if self.engine not in ("grid", "svi", "importance"):
-            raise ConfigError(f"engine must be grid, svi or importance, got {self.engine!r}")
         if self.observed_path is not None:
             from goalbayes.sim.io import load_series
 
@@ -140,11 +144,11 @@ def load_demonstration(config: Config):
 
 def model_and_prior(config: Config):
     """``(model name, prior distribution or None)`` of the config, checked (the names of
-    ``goalbayes.models.goal.MODELS``; the text of :func:`~goalbayes.models.priors
+    ``goalbayes.models.registry.MODELS``; the text of :func:`~goalbayes.models.priors
     .parse_prior`); checked here rather than in ``validate`` so that building a config
     imports no numerical library."""
-    from goalbayes.models.goal import MODELS
     from goalbayes.models.priors import parse_prior
+    from goalbayes.models.registry import MODELS
 
     if config.model not in MODELS:
         raise ConfigError(f"model must be one of {', '.join(MODELS)}, got {config.model!r}")

@@ -37,6 +37,7 @@ import torch
 
 from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.features import delay_embed, one_swing
+from goalbayes.names import DEFAULT_BACKEND
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
 from goalbayes.symbols.method import MethodConfig
 from goalbayes.symbols.transitions import (
@@ -317,7 +318,7 @@ def simulate_candidates(
     transient: float = 10.0,
     dt: float = 0.01,
     common_random_numbers: bool = True,
-    backend: str = "numba",
+    backend: str = DEFAULT_BACKEND,
 ) -> Trajectory:
     """The imitator's mental simulations: ``num_trials`` actions for each goal.
 

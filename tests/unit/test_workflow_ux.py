@@ -50,8 +50,8 @@ def test_config_command_imports_no_torch():
 
 
 def test_lazy_packages_export_every_name_and_the_criteria_agree():
+    import goalbayes.studies.completion as completion
     import goalbayes.symbols as symbols
-    import goalbayes.symbols.completion as completion
     from goalbayes.dimension import selection
     from goalbayes.symbols import method
 

@@ -17,8 +17,9 @@ import pyro.distributions as pdist
 import pytest
 import torch
 
-from goalbayes.models.goal import _goal_axes, build_likelihood_table, infer_goal
+from goalbayes.models.goal import build_likelihood_table, infer_goal
 from goalbayes.models.goal_table import default_goal_grid
+from goalbayes.models.inputs import goal_axes
 from goalbayes.models.priors import ScaledBeta, as_pyro, check_prior, parse_prior
 from goalbayes.sim import EnergyController, Pendulum, simulate
 
@@ -38,11 +39,11 @@ def tiny():
 def test_float32_uniform_keeps_the_default_grid():
     # error 1: the default grid restricted to the float32 support dropped G = 0.9
     prior = torch.distributions.Uniform(0.0, 0.9)
-    grid = _goal_axes(None, prior)["G"]
+    grid = goal_axes(None, prior)["G"]
     np.testing.assert_array_equal(grid, default_goal_grid())
     check_prior(prior, "G", grid)
     # a support between grid points keeps the points that bracket it
-    grid = _goal_axes(None, pdist.Uniform(0.12, 0.52))["G"]
+    grid = goal_axes(None, pdist.Uniform(0.12, 0.52))["G"]
     assert grid[0] == pytest.approx(0.1) and grid[-1] == pytest.approx(0.55)
 
 
@@ -97,9 +98,13 @@ def test_probabilities_are_clipped(tiny):
         [0.28519340013876326, 0.41544149201097713, 0.21284248132159728, 0.08652262652866242]
     )
     assert w.sum() > 1.0  # the precondition of the old print
-    post.weights = w
-    post.infeasible = lambda v: np.ones(len(v["G"]), dtype=bool)
+    object.__setattr__(post, "weights", w)  # bypass the frozen posterior's normalisation
+    object.__setattr__(post, "infeasible", lambda v: np.ones(len(v["G"]), dtype=bool))
     assert post.prob_infeasible() == 1.0 and post.cdf(10.0) == 1.0 and post.prob_below(10.0) == 1.0
+    # 1999 of 2000 equal weights (an SVI posterior) printed 0.9994999999999996
+    object.__setattr__(post, "weights", np.full(2000, 1 / 2000) / np.full(2000, 1 / 2000).sum())
+    object.__setattr__(post, "values", {"G": np.arange(2000.0)})
+    assert repr(post.prob_below(1999.0)) == "0.9995"
 
 
 def test_svi_progress_on_request_only(tiny, capsys):

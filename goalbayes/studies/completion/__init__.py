@@ -21,17 +21,20 @@ completion.
 :class:`CompletionStudyConfig` adds the body-invariance option of Fig. 10's study (the
 imitator's noise matched to the demonstration, its actions sampled in natural time, an
 alphabet pooled over demonstration and candidates; :mod:`goalbayes.symbols.invariance`,
-:mod:`~goalbayes.symbols.completion.bodies`, notes/body_invariance_report.md).
+:mod:`~goalbayes.studies.completion.bodies`, notes/body_invariance_report.md).
 """
 
 from goalbayes._lazy import attach
-from goalbayes.workflow.timing import Timer
 
 # name -> the submodule it lives in; loaded on first use (goalbayes._lazy)
 __getattr__, __dir__ = attach(
     __name__,
     {
-        "bodies": ("imitator_plan", "observed_length", "pooled_demo_likelihood"),
+        "bodies": (
+            "imitator_plan",
+            "observed_length",
+            "pooled_demo_likelihood",
+        ),
         "cells": (
             "CandidateCell",
             "ImitatorPlan",
@@ -73,7 +76,6 @@ __all__ = [
     "CompletionConfig",
     "CompletionStudyConfig",
     "ImitatorPlan",
-    "Timer",
     "add_cell_times",
     "candidate_cells",
     "candidate_seed",
