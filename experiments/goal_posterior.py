@@ -213,7 +213,7 @@ def main(config: Config, run: RunDir) -> dict:
     run.write_text("summary_table.txt", f"{header}\n{text}\n")
     run.write_text("summary_table.csv", table_df.to_csv())
     t0 = time.perf_counter()
-    idata = to_inference_data(post, seed=config.seed)
+    idata = to_inference_data(post, seed=config.seed, progress=run.progress)
     partial = run / ".posterior.nc.partial"
     idata.to_netcdf(str(partial))
     os.replace(partial, run / "posterior.nc")  # atomic: a killed run leaves no half file

@@ -33,6 +33,7 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -106,6 +107,7 @@ def to_inference_data(
     seed: int = 0,
     observed: Mapping[str, np.ndarray] | None = None,
     predictive: bool = True,
+    progress: bool | None = None,
 ):
     """InferenceData of a :class:`~goalbayes.inference.GoalPosterior` via ``az.from_dict``.
 
@@ -117,7 +119,10 @@ def to_inference_data(
         observed: Observed data (default: the posterior's ``observed``, else
             ``observation_counts`` from constant_data).
         predictive: Add prior/posterior predictive groups when the posterior has a
-            predictive simulator (one simulation per draw).
+            predictive simulator (one simulation per draw: for the pendulum models
+            ``2 x num_draws`` simulated movements, the slow part).
+        progress: A tqdm bar over the two predictive groups; ``None``: on when stderr is
+            a terminal.
 
     Returns:
         ``az.InferenceData``; the log-likelihood variable is named after the observed
@@ -161,10 +166,15 @@ def to_inference_data(
     if predictive and getattr(posterior, "predictive", None) is not None:
         draws = {k: v[idx] for k, v in posterior.values.items()}
         pdraws = {k: v[pidx] for k, v in posterior.prior_values.items()}
-        for group, d, s in (
-            ("posterior_predictive", draws, seed),
-            ("prior_predictive", pdraws, seed + 1),
-        ):
+        from tqdm.auto import tqdm
+
+        plan = (("posterior_predictive", draws, seed), ("prior_predictive", pdraws, seed + 1))
+        on = (
+            progress
+            if progress is not None
+            else bool(getattr(sys.stderr, "isatty", None) and sys.stderr.isatty())
+        )
+        for group, d, s in tqdm(plan, desc="predictive draws", disable=not on):
             sim = posterior.predictive(d, s)
             groups[group] = {
                 k: np.asarray(v).reshape(*shape, *np.shape(v)[1:]) for k, v in sim.items()

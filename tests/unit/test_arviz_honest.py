@@ -110,3 +110,10 @@ def test_compare_refuses_other_recordings_only(post, demos):
     assert p.sum() == pytest.approx(1.0)
     bf = math.exp(post.log_evidence - wide.log_evidence)
     assert p["narrow"] / p["wide"] == pytest.approx(bf, rel=1e-9)
+
+
+def test_predictive_draws_show_progress_on_request(post, capsys):
+    post.to_inference_data(num_draws=10, progress=True)
+    assert "predictive draws" in capsys.readouterr().err
+    post.to_inference_data(num_draws=10, progress=False)
+    assert "predictive draws" not in capsys.readouterr().err
