@@ -466,7 +466,7 @@ class GoalPosterior:
         ax.axvspan(lo, hi, color="C0", alpha=0.12, lw=0, label=f"{100 * hdi_prob:g} % HDI")
         if self.engine == "grid":
             xs, ps = self.marginal(name)
-            width = 0.8 * float(np.min(np.diff(xs))) if len(xs) > 1 else 0.04
+            width = 0.8 * float(np.median(np.diff(xs))) if len(xs) > 1 else 0.04
             ax.bar(xs, ps, width=width, color="C0", label="posterior")
             if prior:
                 pv = np.asarray(self.prior_values[name])
