@@ -47,7 +47,9 @@ def test_float32_uniform_keeps_the_default_grid():
     assert grid[0] == pytest.approx(0.1) and grid[-1] == pytest.approx(0.55)
 
 
-@pytest.mark.parametrize("engine", ["grid", "svi", "importance"])
+@pytest.mark.parametrize(
+    "engine", ["grid", pytest.param("svi", marks=pytest.mark.slow), "importance"]
+)  # "'Uniform' object is not callable" came from both sampling engines: importance shows it
 def test_plain_torch_uniform_works_with_every_engine(tiny, engine):
     demo, table = tiny
     post = infer_goal(
