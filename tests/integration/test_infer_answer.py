@@ -15,7 +15,7 @@ import goalbayes.cli as cli
 from goalbayes.cli import _answer, main
 
 
-def _series(path, seed=10003):
+def _series(path, seed=5):
     from goalbayes.sim import EnergyController, Pendulum, simulate
 
     d = simulate(Pendulum(theta_min=np.pi / 8), EnergyController(0.0), duration=40, seed=seed)
@@ -72,7 +72,7 @@ def test_bad_model_or_prior_is_one_line(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_compare_two_barriers_on_one_recording(tmp_path, capsys):
-    a, b = _series(tmp_path / "a.csv"), _series(tmp_path / "b.csv", seed=10004)
+    a, b = _series(tmp_path / "a.csv"), _series(tmp_path / "b.csv", seed=6)
     common = ["--smoke", "--no-cache", "--quiet"]
     r1, r2, r3 = (tmp_path / n for n in ("r1", "r2", "r3"))
     assert main(["infer", str(a), *common, "--out", str(r1)]) == 0
