@@ -41,18 +41,22 @@ EXPERIMENTS: dict[str, str] = {
         "Arm Simulation I: recognising goal-failed vs goal-achieved reaches by feature"
     ),
     "arm_completion": "Arm Simulation II: DoF-dynamics likelihood and P(goal beyond the wall)",
+    "goal_other_body": (
+        "Goal posterior of an imitator with another body: mass 4, length 2, another arm"
+    ),
 }
 
 
 #: What ``goalbayes reproduce`` runs and report.md shows: every paper figure, the
 #: comparison of the goal models, then the second body (issue 17: the two-link arm's
-#: Simulations I and II, reproduce-sized by default). Each declares ``PAPER`` and
-#: ``report_rows``.
+#: Simulations I and II, reproduce-sized by default), then the imitators with another body
+#: (issue 29). Each declares ``PAPER`` and ``report_rows``.
 REPRODUCE: tuple[str, ...] = (
     *sorted(name for name in EXPERIMENTS if name.startswith("fig")),
     "model_comparison",
     "arm_recognition",
     "arm_completion",
+    "goal_other_body",
 )
 
 

@@ -254,7 +254,34 @@ def _observed(model: Any) -> dict[str, np.ndarray] | None:
     return None
 
 
+def _pooled_alphabets(models: Mapping[str, Any]) -> list[str]:
+    """Names of the posteriors whose demonstration was symbolised in an alphabet pooled with
+    their own imitator's candidates (``settings["body_invariance"]``, goalbayes.models
+    .other_body): their observations differ between imitators."""
+    out = []
+    for name, m in models.items():
+        record = (getattr(m, "settings", None) or {}).get("body_invariance")
+        if isinstance(record, Mapping) and record.get("alphabet") == "pooled":
+            out.append(str(name))
+    return out
+
+
 def _check_same_data(models: Mapping[str, Any], keys: Sequence[str] | None = None) -> None:
+    pooled = _pooled_alphabets(models)
+    try:
+        _check_same_observations(models, keys)
+    except ValueError as exc:
+        if not pooled:
+            raise
+        raise ValueError(
+            f"{exc}: {', '.join(pooled)} symbolise the demonstration in an alphabet pooled "
+            "with their own imitator's candidates, so each observes other swings; compare "
+            "imitators on one alphabet (goalbayes.models.other_body.infer_bodies) or with "
+            "body_invariance='none'"
+        ) from None
+
+
+def _check_same_observations(models: Mapping[str, Any], keys: Sequence[str] | None) -> None:
     ref_name, ref = None, None
     for name, m in models.items():
         obs = _observed(m)

@@ -42,6 +42,7 @@ from goalbayes.models.goal_table import (
     resolve_method,
     smooth_over_goals,
 )
+from goalbayes.models.other_body import imitate_body
 from goalbayes.sim import Body, Trajectory, one_trial
 from goalbayes.symbols.likelihood import DoFLikelihood
 from goalbayes.symbols.method import MethodConfig
@@ -172,6 +173,9 @@ def build_body_table(
     seed: int = 0,
     candidates: Any = None,
     candidate_counts: np.ndarray | None = None,
+    body_invariance: str = "different",
+    invariance_measures: Sequence[str] | None = None,
+    alphabet_share: float = 1.0,
 ) -> LikelihoodTable:
     """Simulate a body's candidates over its goal grid and build the cycle likelihood.
 
@@ -197,6 +201,10 @@ def build_body_table(
             ``method.num_actions`` trials, ``duration``, ``transient``).
         candidate_counts: ``(n_G, n_trials, M, M)`` transition counts of the candidates
             under ``likelihood`` (given with it): skips simulating and symbolising them.
+        body_invariance, invariance_measures, alphabet_share: The different-body measures
+            (:mod:`goalbayes.models.other_body`; a body of the protocol takes the pooled
+            alphabet only); ``"none"`` is the plain method. Recorded in
+            ``info["body_invariance"]``.
 
     Returns:
         The table over ``{"G": goals}``, ``log_lik`` of shape ``(n_G, n_cycles)``.
@@ -220,6 +228,12 @@ def build_body_table(
     given = likelihood is not None
     if likelihood is None:
         likelihood = DoFLikelihood.fit(pos, method=method, random_state=0)
+    candidates, likelihood, invariance = imitate_body(
+        demonstration, body, pos, likelihood, candidates,
+        lambda: _simulate(body, torch.as_tensor(g, dtype=DTYPE), method, seed, duration, transient),
+        given_likelihood=given, body_invariance=body_invariance,
+        invariance_measures=invariance_measures, alphabet_share=alphabet_share, seed=seed,
+    )  # fmt: skip
     obs = cycle_observations(likelihood, cycle_starts(body, demonstration))
     goal_t = torch.as_tensor(g, dtype=DTYPE)
     if candidate_counts is not None:
@@ -251,6 +265,7 @@ def build_body_table(
         "variance_inflation": inflation,
         "implied_tempering": implied_tempering(conc, obs),
         "mean_run_length": mean_run_length(likelihood),
+        "body_invariance": invariance.record(),
     }
     return LikelihoodTable({"G": g}, conc, dm_log_lik(conc, obs), obs, float(tempering), info, None)
 
@@ -258,13 +273,7 @@ def build_body_table(
 def _candidate_counts(body, likelihood, goals, candidates, method, seed, duration, transient):
     """``(n_G, n_trials, M, M)`` counts of the (simulated or given) candidates."""
     if candidates is None:
-        candidates = body.simulate(
-            body.controller(goals),
-            duration=duration,
-            num_trials=method.num_actions,
-            seed=seed,
-            drop=transient,
-        )
+        candidates = _simulate(body, goals, method, seed, duration, transient)
     cand = candidates if isinstance(candidates, torch.Tensor) else body.positions(candidates)
     if cand.ndim != 4 or cand.shape[0] != goals.numel():
         raise ValueError(
@@ -272,6 +281,17 @@ def _candidate_counts(body, likelihood, goals, candidates, method, seed, duratio
             f"{tuple(cand.shape)}"
         )
     return likelihood.counts(cand)
+
+
+def _simulate(body, goals, method, seed, duration, transient):
+    """The body's candidates over ``goals`` (common random numbers)."""
+    return body.simulate(
+        body.controller(goals),
+        duration=duration,
+        num_trials=method.num_actions,
+        seed=seed,
+        drop=transient,
+    )
 
 
 def _given_counts(counts: Any, likelihood: DoFLikelihood, n_goals: int, given: bool):

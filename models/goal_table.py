@@ -55,9 +55,10 @@ from scipy.special import gammaln
 from goalbayes.features import bottom_passages
 from goalbayes.models.interpolation import multilinear
 from goalbayes.models.kinematic import KinematicTable, kinematic_table
+from goalbayes.models.other_body import imitate_pendulum
 from goalbayes.models.transition_rows import TransitionRows
 from goalbayes.sim import Pendulum, Trajectory, one_trial
-from goalbayes.symbols.likelihood import DoFLikelihood, simulate_candidates
+from goalbayes.symbols.likelihood import DoFLikelihood
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.symbols.transitions import conditional_probabilities, transition_counts
 
@@ -420,6 +421,9 @@ def build_likelihood_table(
     seed: int = 0,
     backend: str = "numba",
     goal_bandwidth: float = 0.2,
+    body_invariance: str = "different",
+    invariance_measures: Sequence[str] | None = None,
+    alphabet_share: float = 1.0,
 ) -> LikelihoodTable:
     """Simulate candidates on a grid (common random numbers) and build the swing likelihood.
 
@@ -449,6 +453,10 @@ def build_likelihood_table(
             default 0.2 was chosen on demonstration seeds 1000-1004 (pi/6, both kinds) as the
             smallest of 0, 0.05, 0.1, 0.2 whose median total variation between two candidate
             seeds was below 0.05 (0.69, 0.22, 0.084, 0.036).
+        body_invariance, invariance_measures, alphabet_share: The different-body measures
+            (:mod:`goalbayes.models.other_body`): ``"different"`` (default) applies
+            them when the imitator's mass or length differ from the demonstration's body,
+            ``"none"`` is the plain method; recorded in ``info["body_invariance"]``.
 
     Returns:
         The table, ``log_lik`` of shape ``(*grid, n_swings)``.
@@ -478,26 +486,23 @@ def build_likelihood_table(
         pseudocount=pseudocount,
     )
     num_trials = method.num_actions
+    given = likelihood is not None
     if likelihood is None:
         likelihood = DoFLikelihood.fit(demonstration, method=method, random_state=0)
-    obs = swing_observations(likelihood, demonstration)
     mesh = np.meshgrid(*axes.values(), indexing="ij")
     flat = {k: m.reshape(-1) for k, m in zip(axes, mesh, strict=True)}
     params = {
         k: (torch.tensor(flat[k], dtype=DTYPE) if k in flat else getattr(body, k))
         for k in BODY_AXES
     }
-    cand = simulate_candidates(
-        body.replace(**params),
-        flat["G"],
-        num_trials=num_trials,
-        seed=seed,
-        duration=duration,
-        transient=transient,
-        dt=demonstration.dt,
-        common_random_numbers=True,
-        backend=backend,
-    )
+    cand, likelihood, invariance = imitate_pendulum(
+        demonstration, body.replace(**params), flat["G"], likelihood,
+        given_likelihood=given, latent_body=bool({"mass", "length"} & set(axes)),
+        body_invariance=body_invariance, invariance_measures=invariance_measures,
+        alphabet_share=alphabet_share, num_trials=num_trials, seed=seed, duration=duration,
+        transient=transient, backend=backend,
+    )  # fmt: skip
+    obs = swing_observations(likelihood, demonstration)
     shape = tuple(len(v) for v in axes.values())
     counts = likelihood.counts(cand)  # (B, trials, M, M)
     m = likelihood.n_symbols
@@ -524,6 +529,7 @@ def build_likelihood_table(
         "variance_inflation": inflation.reshape(shape),
         "implied_tempering": implied_tempering(conc, obs),
         "mean_run_length": mean_run_length(likelihood),
+        "body_invariance": invariance.record(),
     }
     tms = flat.get("theta_min", float(body.theta_min))
     kin = kinematic_table(cand, flat, demonstration, tms, len(likelihood.demo_symbols[0]))

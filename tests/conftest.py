@@ -6,6 +6,7 @@ Every experiment's smoke run is computed at most once per session and shared:
   ``.smoke()``, serial executor, no cache, in ``<session tmp>/smoke/<name>/`` (the layout
   of ``goalbayes reproduce``: ``OUT/<name>/``);
 - ``fig10_smoke``: ``smoke_run("fig10_completion")``;
+- ``other_body_smoke``: ``smoke_run("goal_other_body")``;
 - ``paper_smoke``: the folder holding the smoke runs of every paper figure (for
   report.md), after running them.
 
@@ -51,6 +52,12 @@ def smoke_run(smoke_root: Path) -> SmokeRun:
 def fig10_smoke(smoke_run: SmokeRun) -> tuple[Any, dict]:
     """The Fig. 10 smoke run ``(RunDir, summary)``."""
     return smoke_run("fig10_completion")
+
+
+@pytest.fixture(scope="session")
+def other_body_smoke(smoke_run: SmokeRun) -> tuple[Any, dict]:
+    """The goal_other_body smoke run ``(RunDir, summary)``."""
+    return smoke_run("goal_other_body")
 
 
 @pytest.fixture(scope="session")
