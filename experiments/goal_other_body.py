@@ -66,15 +66,14 @@ CONFIDENT = 0.95
 
 @dataclasses.dataclass(frozen=True)
 class Config(GoalEngineConfig):
-    """Settings of the different-body posterior study (the method: the shared DEFAULT).
+    """Settings of the different-body posterior study (the method: the shared DEFAULT;
+    ``body_invariance`` of :class:`GoalTableConfig`; ``thetas`` replace ``theta_min``).
 
     Attributes:
         num_seeds: Demonstration seeds per condition (``seed, seed + 1, ...``; 1 keeps
             ``goalbayes reproduce`` short, the held-out run sets 20).
         thetas: The barriers theta_min of the demonstrator and the imitators (rad).
         bodies: Imitator pendulums: any of same, mass4, length2.
-        body_invariance: Which imitators use the different-body measures: none,
-            different, all (:mod:`goalbayes.models.other_body`).
         invariance_measures: The measures (any of alphabet, noise, time).
         alphabet_share: Candidate rows per demonstration row of the pooled alphabet.
         arm_bodies: Imitator arms as ``(link1, link2)`` (m); empty: no arm.
@@ -104,7 +103,6 @@ class Config(GoalEngineConfig):
     num_seeds: int = 1
     thetas: tuple[float, ...] = (math.pi / 8, math.pi / 6)
     bodies: tuple[str, ...] = ("same", "mass4", "length2")
-    body_invariance: str = "different"
     invariance_measures: tuple[str, ...] = ("alphabet", "noise", "time")
     alphabet_share: float = 1.0
     arm_bodies: tuple[tuple[float, float], ...] = ((0.35, 0.35),)
@@ -124,10 +122,6 @@ class Config(GoalEngineConfig):
             raise ConfigError(f"bodies must be a non-empty subset of {sorted(PENDULUMS)}")
         if not self.thetas or not all(0 < t < self.goal_max for t in self.thetas):
             raise ConfigError(f"thetas must lie in (0, goal_max), got {self.thetas}")
-        if self.body_invariance not in ("none", "different", "all"):
-            raise ConfigError(
-                f"body_invariance must be none, different or all, got {self.body_invariance!r}"
-            )
         if set(self.invariance_measures) - {"alphabet", "noise", "time"}:
             raise ConfigError("invariance_measures must be among alphabet, noise, time")
         if not self.alphabet_share > 0:

@@ -249,6 +249,7 @@ def main(config: Config, run: RunDir) -> dict:
         "mean_run_length": table.info["mean_run_length"],
         "n_observations": table.n_obs,
         "n_symbols": table.info["n_symbols"],
+        "body_invariance": table.info["body_invariance"],
         "comparison": comparison,
         "stage_seconds": {k: round(v, 3) for k, v in stages.items()},
         "files": ["summary_table.txt", "summary_table.csv", "posterior.nc", "goal_posterior.png"]

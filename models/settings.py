@@ -95,6 +95,8 @@ class GoalTableConfig(GoalGridConfig):
         embedding_lags: Delay-embedding lags of the symbolisation (>= 1).
         n_neighbors: K of the K-NN distances of the Weibull-gamma mixture (>= 1).
         max_components: Largest number of mixture components of the symbolisation (>= 1).
+        body_invariance: Which imitators use the different-body measures of the table
+            (none, different, all; goalbayes.models.other_body).
     """
 
     # 20 candidates per goal (the shared DEFAULT.num_actions), not the former 8: the
@@ -110,12 +112,19 @@ class GoalTableConfig(GoalGridConfig):
     embedding_lags: int = DEFAULT.embedding_lags
     n_neighbors: int = DEFAULT.n_neighbors
     max_components: int = DEFAULT.max_components
+    # issue 29: an imitator whose mass or length differ from the demonstration's body uses
+    # the different-body measures (goalbayes.models.other_body); "none": the plain method
+    body_invariance: str = "different"
 
     def validate(self) -> None:
         super().validate()
         for name in ("num_trials", "embedding_lags", "n_neighbors", "max_components"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.body_invariance not in ("none", "different", "all"):
+            raise ConfigError(
+                f"body_invariance must be none, different or all, got {self.body_invariance!r}"
+            )
         if self.candidate_duration <= self.transient:
             raise ConfigError("candidate_duration must exceed transient")
 
@@ -147,6 +156,7 @@ class GoalTableConfig(GoalGridConfig):
         from goalbayes.models.goal import build_likelihood_table
 
         options.setdefault("axes", {"G": self.goals})
+        options.setdefault("body_invariance", self.body_invariance)
         return build_likelihood_table(
             demonstration,
             method=self.method(),
