@@ -88,19 +88,28 @@ def summarize(path: str) -> None:
         groups.setdefault((r["body"], r["theta"], r["demo"], r["option"]), []).append(r)
     print(
         "| body | barrier | demonstrator | option | passed | 95% Wilson "
-        "| min / median / max P | wrong side >= 0.95 |"
+        "| min / median / max P | wrong side >= 0.95 | median abs(mean - G) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for (body, theta, demo, option), rs in sorted(groups.items()):
         p = np.array([r["p_infeasible"] for r in rs])
         ok = p >= 0.95 if demo == "goal_failed" else p <= 0.2
         wrong = (p <= 0.05) if demo == "goal_failed" else (p >= 0.95)
         k, n = int(ok.sum()), len(p)
         ci = stats.binomtest(k, n).proportion_ci(method="wilson")
+        err = np.median([abs(r["posterior_mean"] - _truth(body, theta, demo)) for r in rs])
         print(
             f"| {body} | {theta} | {demo} | {option} | {k}/{n} | {ci.low:.2f}-{ci.high:.2f} | "
-            f"{p.min():.3f} / {np.median(p):.3f} / {p.max():.3f} | {int(wrong.sum())} |"
+            f"{p.min():.3f} / {np.median(p):.3f} / {p.max():.3f} | {int(wrong.sum())} | "
+            f"{err:.3f} |"
         )
+
+
+def _truth(body: str, theta: str, demo: str) -> float:
+    """The demonstrator's goal: 0 / theta_min for the pendulum, 0.5 / 0.4 m for the arm."""
+    if body.startswith("arm"):
+        return 0.5 if demo == "goal_failed" else 0.4
+    return 0.0 if demo == "goal_failed" else THETAS[theta]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -70,6 +70,8 @@ def test_different_body_uses_the_measures_by_default(mass4_post):
     assert rec["sample_step"] is None  # same length: same natural time
     assert 4.0 * 0.85 < rec["noise_factor"] < 4.0 * 1.15
     assert 0.0 <= mass4_post.prob_infeasible() <= 1.0
+    attrs = mass4_post.to_inference_data(predictive=False).attrs
+    assert attrs["setting_body_invariance_measures"] == "alphabet, noise, time"
 
 
 def test_plain_method_is_one_argument_away(demo):
