@@ -1,7 +1,7 @@
 """Fig. 10 over many held-out demonstration seeds: how often, and how strongly, it works.
 
 Fig. 10 reports one demonstration's t statistics. This experiment repeats Fig. 10's
-computation (:func:`goalbayes.symbols.completion.completion_study`) for the demonstration
+computation (:func:`goalbayes.studies.completion.completion_study`) for the demonstration
 seeds ``seed, seed + 1, ..., seed + num_seeds - 1`` (each its own demonstration, mixture
 and candidates) and reports, per imitator body, the rate of the correct sign (t > 0: goals
 beyond the bound preferred) with a 95% Wilson interval, and the distribution of t (median,
@@ -11,23 +11,25 @@ quartiles, a 95% bootstrap interval of the median). The default seeds are held o
 Targets (issue 14): the correct sign on at least 19 of 20 seeds in every condition; median
 t at least 30 for the same pendulum and at least 20 for mass 4 and length 2. The different
 bodies use the body-invariance measures by default (``body_invariance = "different"``,
-:class:`~goalbayes.symbols.completion.CompletionStudyConfig`); the held-out comparison with
+:class:`~goalbayes.studies.completion.CompletionStudyConfig`); the held-out comparison with
 ``"none"`` is in notes/body_invariance_report.md.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from collections.abc import Mapping, Sequence
+from numbers import Integral
 from typing import Any
 
 import numpy as np
 
-from goalbayes.symbols.completion import CONDITIONS, CompletionStudyConfig, completion_study
-from goalbayes.workflow import ConfigError, RunDir, numpy_rng, script_main
+from goalbayes._validation import interval
+from goalbayes.studies.completion import CONDITIONS, CompletionStudyConfig, completion_study
+from goalbayes.workflow import RunDir, numpy_rng, script_main
 from goalbayes.workflow.files import write_table
+from goalbayes.workflow.report import pass_rate_interval
 from goalbayes.workflow.timing import Timer
 
 NAME = "completion_seeds"
@@ -42,7 +44,7 @@ TARGET_CORRECT = 0.95
 class Config(CompletionStudyConfig):
     """Fig. 10's settings, repeated over demonstration seeds.
 
-    ``body_invariance`` (:class:`~goalbayes.symbols.completion.CompletionStudyConfig`)
+    ``body_invariance`` (:class:`~goalbayes.studies.completion.CompletionStudyConfig`)
     chooses the imitators' method; ``goalbayes run completion_seeds --config
     experiments/configs/completion_seeds_without_invariance.toml`` runs the one before
     issue 14 for every body.
@@ -53,33 +55,19 @@ class Config(CompletionStudyConfig):
         bootstrap: Bootstrap resamples of the median t.
     """
 
+    _parameter_constraints = {
+        "num_seeds": interval(Integral, 1, None, closed="left"),
+        "bootstrap": interval(Integral, 1, None, closed="left"),
+    }
+    SMOKE = {"num_seeds": 2, "bootstrap": 200, "conditions": ("same",)}
+
     seed: int = 10000
     num_seeds: int = 20
     bootstrap: int = 2000
 
-    def validate(self) -> None:
-        super().validate()
-        if self.num_seeds < 1 or self.bootstrap < 1:
-            raise ConfigError("num_seeds and bootstrap must be >= 1")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            super().smoke(), num_seeds=2, bootstrap=200, conditions=("same",)
-        )
-
     def seeds(self) -> list[int]:
         """The demonstration seeds."""
         return [self.seed + i for i in range(self.num_seeds)]
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """The Wilson score interval of a binomial proportion (95% by default)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def distribution(values: Sequence[float], rng: np.random.Generator, resamples: int) -> dict:
@@ -110,7 +98,7 @@ def summarize_conditions(
             "correct_sign": correct,
             "num_seeds": len(t),
             "correct_sign_rate": correct / len(t),
-            "correct_sign_ci95": list(wilson_interval(correct, len(t))),
+            "correct_sign_ci95": list(pass_rate_interval(correct, len(t))),
             "t": dist,
             "t_values": t,
             "paper_t": PAPER_T[cond],

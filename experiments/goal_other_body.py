@@ -29,16 +29,17 @@ import dataclasses
 import math
 import sys
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 import torch
 from scipy import stats
 
+from goalbayes._validation import each, interval, subset_of
 from goalbayes.models.goal import infer_goal
 from goalbayes.models.settings import GoalEngineConfig
-from goalbayes.sim import Pendulum
-from goalbayes.sim.arm import ReachController, TwoLinkArm, simulate_arm
+from goalbayes.sim import Pendulum, ReachController, TwoLinkArm, simulate
 from goalbayes.workflow import ConfigError, RunDir, Timer, child_seed, report, script_main
 
 NAME = "goal_other_body"
@@ -84,6 +85,16 @@ class Config(GoalEngineConfig):
         arm_transient: Seconds dropped from each arm action.
     """
 
+    _parameter_constraints = {
+        "num_seeds": interval(Integral, 1, None, closed="left"),
+        "thetas": each(interval(Real, 0, math.pi, closed="neither")),
+        "bodies": subset_of(*PENDULUMS),
+        "invariance_measures": subset_of("alphabet", "noise", "time"),
+        "alphabet_share": interval(Real, 0, None, closed="neither"),
+        "arm_goal_failed": interval(Real, 0.4, None, closed="neither"),
+        "arm_duration": interval(Real, 0, None, closed="neither"),
+        "arm_transient": interval(Real, 0, None, closed="left"),
+    }
     SMOKE = {
         "n_neighbors": 10,
         "duration": 20.0,
@@ -115,24 +126,15 @@ class Config(GoalEngineConfig):
 
     def validate(self) -> None:
         super().validate()
-        if self.num_seeds < 1:
-            raise ConfigError(f"num_seeds must be >= 1, got {self.num_seeds}")
-        unknown = sorted(set(self.bodies) - set(PENDULUMS))
-        if unknown or not self.bodies:
-            raise ConfigError(f"bodies must be a non-empty subset of {sorted(PENDULUMS)}")
-        if not self.thetas or not all(0 < t < self.goal_max for t in self.thetas):
+        if not all(t < self.goal_max for t in self.thetas):
             raise ConfigError(f"thetas must lie in (0, goal_max), got {self.thetas}")
-        if set(self.invariance_measures) - {"alphabet", "noise", "time"}:
-            raise ConfigError("invariance_measures must be among alphabet, noise, time")
-        if not self.alphabet_share > 0:
-            raise ConfigError(f"alphabet_share must be > 0, got {self.alphabet_share}")
-        start, stop, num = self.arm_goals
-        if not (0 < start < 0.4 < stop and num >= 3):
+        start, stop, _ = self.arm_goals
+        if not start < 0.4 < stop:
             raise ConfigError(f"arm_goals must straddle the wall 0.4 m, got {self.arm_goals}")
         for links in self.arm_bodies:
             if len(links) != 2 or not 0 < links[0] < 0.4 or links[1] <= 0:
                 raise ConfigError(f"arm_bodies: (link1 < 0.4, link2 > 0) pairs, got {links}")
-        if not 0 <= self.arm_transient < self.arm_duration:
+        if not self.arm_transient < self.arm_duration:
             raise ConfigError("arm_transient must be in [0, arm_duration)")
 
     def measures(self) -> dict[str, Any]:
@@ -199,7 +201,7 @@ def arm_row(
     links = (0.3, 0.3) if body == "arm" else tuple(float(v) for v in body.split("_")[1:])
     arm, imitator = config.arm(), config.arm(links)
     goal = {"goal_failed": config.arm_goal_failed, "goal_achieved": 0.4}[demo]
-    traj = simulate_arm(
+    traj = simulate(
         arm,
         ReachController(goal=torch.tensor([goal], dtype=torch.float64)),
         duration=config.arm_duration,

@@ -21,7 +21,7 @@ from goalbayes.models.other_body import (
     infer_bodies,
     pool_alphabet,
 )
-from goalbayes.sim import Pendulum, ReachController, TwoLinkArm, simulate_arm
+from goalbayes.sim import Pendulum, ReachController, TwoLinkArm, simulate
 from goalbayes.symbols.likelihood import DoFLikelihood
 from goalbayes.symbols.method import DEFAULT
 from goalbayes.workflow import DemonstrationConfig
@@ -70,8 +70,6 @@ def test_different_body_uses_the_measures_by_default(mass4_post):
     assert rec["sample_step"] is None  # same length: same natural time
     assert 4.0 * 0.85 < rec["noise_factor"] < 4.0 * 1.15
     assert 0.0 <= mass4_post.prob_infeasible() <= 1.0
-    attrs = mass4_post.to_inference_data(predictive=False).attrs
-    assert attrs["setting_body_invariance_measures"] == "alphabet, noise, time"
 
 
 def test_plain_method_is_one_argument_away(demo):
@@ -150,6 +148,9 @@ def test_infer_bodies_compares_on_one_alphabet(demo):
     assert posts["mass4"].settings["body_invariance"]["noise_factor"] > 2.0
     table = compare(posts)
     assert set(table.index) == {"same", "mass4"}
+    attrs = posts["mass4"].to_inference_data(predictive=False).attrs
+    assert attrs["setting_body_invariance_measures"] == "alphabet, noise, time"
+    assert attrs["setting_shared_alphabet"] == "mass4, same"
 
 
 @pytest.mark.slow
@@ -158,7 +159,7 @@ def test_arm_of_other_links_pools_the_alphabet():
     the same arm runs the plain method."""
     arm = TwoLinkArm(goal_grid=(0.34, 0.46, 4))
     longer = TwoLinkArm(link1=0.35, link2=0.35, goal_grid=(0.34, 0.46, 4))
-    demo = simulate_arm(arm, ReachController(goal=0.5), duration=7.0, seed=3, drop=1.0)
+    demo = simulate(arm, ReachController(goal=0.5), duration=7.0, seed=3, drop=1.0)
     kw = {"num_trials": 2, "duration": 7.0, "transient": 1.0, "seed": 5}
     post = infer_goal(demo, body=longer, **kw)
     assert post.settings["body_invariance"]["alphabet"] == "pooled"
