@@ -136,7 +136,10 @@ def infer_goal(
             off-grid goal collapsed onto its nearest grid point, its 90 % interval one
             point wide) and 1 for ``"dof"``.
         **table_kwargs: Passed to :func:`build_likelihood_table` (num_trials,
-            embedding_lags, duration, tempering, ...).
+            embedding_lags, duration, tempering, ...), e.g. ``body_invariance="none"``:
+            the plain method for an imitator whose body differs from the demonstrator's,
+            which by default uses the different-body measures
+            (:mod:`goalbayes.models.other_body`; ``settings["body_invariance"]``).
 
     Returns:
         A :class:`~goalbayes.inference.GoalPosterior` over G (and the other axes), with
