@@ -31,7 +31,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
+
+from goalbayes.workflow.report import pass_rate_interval
 
 OPTIONS = {
     "none": {"body_invariance": "none"},
@@ -96,10 +97,10 @@ def summarize(path: str) -> None:
         ok = p >= 0.95 if demo == "goal_failed" else p <= 0.2
         wrong = (p <= 0.05) if demo == "goal_failed" else (p >= 0.95)
         k, n = int(ok.sum()), len(p)
-        ci = stats.binomtest(k, n).proportion_ci(method="wilson")
+        lo, hi = pass_rate_interval(k, n)
         err = np.median([abs(r["posterior_mean"] - _truth(body, theta, demo)) for r in rs])
         print(
-            f"| {body} | {theta} | {demo} | {option} | {k}/{n} | {ci.low:.2f}-{ci.high:.2f} | "
+            f"| {body} | {theta} | {demo} | {option} | {k}/{n} | {lo:.2f}-{hi:.2f} | "
             f"{p.min():.3f} / {np.median(p):.3f} / {p.max():.3f} | {int(wrong.sum())} | "
             f"{err:.3f} |"
         )

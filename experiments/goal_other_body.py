@@ -19,8 +19,10 @@ factor and the number of symbols, and the issue's targets: goal-failed P >= 0.95
 goal-achieved P <= 0.2, each with the pass count and its 95 % Wilson interval, and the
 count of confident wrong sides (P of the wrong side >= 0.95).
 
-Seeds: the measures were chosen on tuning seeds 6000-6002 (benchmarks/other_body_study.py,
-notes/other_body_report.md); reported runs use 15000 and up (docs/seeds.md).
+Seeds: the measures (noise, time and pooled alphabet, as chosen for completion on seeds
+1000-1004) were checked against the plain method and against noise + time alone on tuning
+seed 6000 (benchmarks/other_body_study.py, notes/other_body_report.md); reported runs use
+15000 and up (docs/seeds.md).
 """
 
 from __future__ import annotations
@@ -34,7 +36,6 @@ from typing import Any
 
 import numpy as np
 import torch
-from scipy import stats
 
 from goalbayes._validation import each, interval, subset_of
 from goalbayes.models.goal import infer_goal
@@ -122,7 +123,7 @@ class Config(GoalEngineConfig):
     arm_goals: tuple[float, float, int] = (0.30, 0.52, 12)
     arm_duration: float = 60.0
     arm_transient: float = 10.0
-    seed: int = 15000  # held out (docs/seeds.md); the measures were chosen on 6000-6002
+    seed: int = 15000  # held out (docs/seeds.md); the measures were checked on tuning seed 6000
 
     def validate(self) -> None:
         super().validate()
@@ -230,12 +231,11 @@ def pass_record(values: Any, demo: str) -> dict[str, Any]:
     ok = p >= thr if op == ">=" else p <= thr
     wrong = p <= 1 - CONFIDENT if demo == "goal_failed" else p >= CONFIDENT
     k, n = int(ok.sum()), int(p.size)
-    ci = stats.binomtest(k, n).proportion_ci(0.95, method="wilson")
     return {
         "passed": k,
         "n": n,
         "rate": k / n,
-        "wilson_95": [float(ci.low), float(ci.high)],
+        "wilson_95": list(report.pass_rate_interval(k, n)),
         "rule": f"P(infeasible) {op} {thr:g}",
         "confident_wrong": int(wrong.sum()),
         "side_correct": int(sum(1 for v in p if _side(float(v)) == demo)),
