@@ -18,9 +18,9 @@ ConfigError (a ValueError) with a one-line message.
 from __future__ import annotations
 
 import dataclasses
-import os
 import sys
 import time
+import warnings
 from numbers import Integral, Real
 from typing import TYPE_CHECKING
 
@@ -48,6 +48,9 @@ class Config(GoalEngineConfig):
         observed_mass: Mass of the pendulum that produced the observed series (> 0).
         observed_length: Length of the pendulum that produced the observed series (> 0).
         observed_trial: The trial of an NPZ file holding several (None: the only one).
+        observed_dt: Resample the observed series onto this interval (s; None: its own).
+        observed_segment: None (the whole series) or "longest" (the longest part between
+            gaps too long to interpolate; goalbayes.sim.io).
         imitator_mass: Mass of the imitator's pendulum (> 0).
         imitator_length: Length of the imitator's pendulum (> 0).
         engine: Inference engine: grid, svi or importance.
@@ -74,6 +77,8 @@ class Config(GoalEngineConfig):
         "imitator_mass": interval(Real, 0, None, closed="neither"),
         "imitator_length": interval(Real, 0, None, closed="neither"),
         "engine": one_of(*ENGINES),
+        "observed_dt": [interval(Real, 0, None, closed="neither"), None],
+        "observed_segment": [one_of("longest"), None],
     }
 
     demo_goal: float = 0.0
@@ -81,6 +86,8 @@ class Config(GoalEngineConfig):
     observed_mass: float = 1.0
     observed_length: float = 1.0
     observed_trial: int | None = None
+    observed_dt: float | None = None
+    observed_segment: str | None = None
     imitator_mass: float = 1.0
     imitator_length: float = 1.0
     engine: str = "grid"
@@ -92,11 +99,21 @@ class Config(GoalEngineConfig):
             from goalbayes.sim.io import load_series
 
             try:
-                load_series(
-                    self.observed_path, trial=self.observed_trial, body=self.observed_body()
-                )
+                with warnings.catch_warnings():  # said once, when the run reads it
+                    warnings.simplefilter("ignore")
+                    load_series(
+                        self.observed_path, body=self.observed_body(), **self.series_options()
+                    )
             except ValueError as exc:
                 raise ConfigError(str(exc)) from None
+
+    def series_options(self) -> dict:
+        """The reading options of :func:`goalbayes.sim.io.load_series` for the series."""
+        return {
+            "trial": self.observed_trial,
+            "dt": self.observed_dt,
+            "segment": self.observed_segment,
+        }
 
     def observed_body(self) -> Pendulum:
         """The :class:`~goalbayes.sim.Pendulum` that produced the observed series."""
@@ -116,7 +133,7 @@ def load_demonstration(config: Config):
         from goalbayes.sim.io import as_demonstration, load_series
 
         body = config.observed_body()
-        t, th = load_series(config.observed_path, trial=config.observed_trial, body=body)
+        t, th = load_series(config.observed_path, body=body, **config.series_options())
         keys = ("theta_min", "mass", "length", "noise_std")
         return as_demonstration(t, th, **{k: getattr(body, k) for k in keys})
     return config.demonstration(config.demo_goal, child_seed(config.seed, "demo"))
@@ -160,9 +177,7 @@ def main(config: Config, run: RunDir) -> dict:
     run.write_text("summary_table.csv", table_df.to_csv())
     t0 = time.perf_counter()
     idata = to_inference_data(post, seed=config.seed)
-    partial = run / ".posterior.nc.partial"
-    idata.to_netcdf(str(partial))
-    os.replace(partial, run / "posterior.nc")  # atomic: a killed run leaves no half file
+    run.write_netcdf("posterior.nc", idata)  # in memory, then atomic: no half file
     stages["arviz"] = time.perf_counter() - t0
 
     goals, probs = grid_post.marginal("G")

@@ -50,6 +50,7 @@ from goalbayes.models.programs import goal_model, goal_model_grid
 from goalbayes.models.registry import GOAL_MODELS, MODELS, GoalModel, user_model
 from goalbayes.names import ENGINES
 from goalbayes.sim import Body, Pendulum, Trajectory, one_trial
+from goalbayes.sim.io import check_infer_arguments
 
 __all__ = [
     "DEFAULT_GOAL_MAX",
@@ -151,6 +152,10 @@ def infer_goal(
             multi-trial or NaN demonstration, non-positive sample/step counts, or a model
             that does not support the body or the engine.
     """
+    check_infer_arguments(
+        demonstration, engine=engine, grid=grid, num_samples=num_samples, svi_steps=svi_steps,
+        seed=seed, table_kwargs=table_kwargs, engines=ENGINES, body=body,
+    )  # fmt: skip
     spec = _declaration(model)
     check_choice("engine", engine, ENGINES, caller="infer_goal")
     num_samples = check_int("num_samples", num_samples, min=1, caller="infer_goal")

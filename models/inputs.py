@@ -19,6 +19,7 @@ Pure: no I/O; imports only the engine.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -42,6 +43,7 @@ from goalbayes.models.programs import goal_model_grid
 from goalbayes.names import DEFAULT_BACKEND
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate, wrap_angle
 from goalbayes.sim import energy as pendulum_energy
+from goalbayes.sim.io import outside_reach
 
 if TYPE_CHECKING:
     from goalbayes.models.registry import GoalModel
@@ -208,6 +210,9 @@ def pendulum_table_inputs(spec: GoalModel, req: Request) -> ModelInputs:
         table = build_likelihood_table(
             demonstration, body=req.body, axes=axes, seed=req.seed, **req.options
         )
+    kin = table.kinematic  # a demonstration no candidate resembles must say so (issue 26)
+    if (reach := outside_reach(kin.apex, kin.hit, kin.mu, kin.sd)) is not None:
+        warnings.warn(reach, UserWarning, stacklevel=4)
     refine = req.refine
     if refine is None:
         refine = spec.refine if req.engine == "grid" else 1

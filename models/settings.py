@@ -90,7 +90,7 @@ class GoalTableConfig(GoalGridConfig):
     :class:`~goalbayes.symbols.MethodConfig`, which the run's manifest records.
 
     Attributes:
-        num_trials: Simulated candidate actions per goal of the grid (>= 1); the shared
+        num_trials: Simulated candidate actions per goal of the grid (>= 2); the shared
             ``DEFAULT.num_actions``.
         candidate_duration: Seconds of each candidate action (> transient; the same
             transient is dropped as from the demonstration).
@@ -119,7 +119,8 @@ class GoalTableConfig(GoalGridConfig):
     body_invariance: str = "different"
 
     _parameter_constraints: ClassVar[Mapping[str, Any]] = {
-        "num_trials": interval(Integral, 1, None, closed="left"),
+        # >= 2: the dispersion across mental simulations needs two (issue 26)
+        "num_trials": interval(Integral, 2, None, closed="left"),
         "embedding_lags": interval(Integral, 1, None, closed="left"),
         "n_neighbors": interval(Integral, 1, None, closed="left"),
         "max_components": interval(Integral, 1, None, closed="left"),
