@@ -310,6 +310,7 @@ def main(config: Config, run: RunDir) -> dict:
         "mean_run_length": None if table is None else table.info["mean_run_length"],
         "n_observations": post.log_lik.shape[1],
         "n_symbols": None if table is None else table.info["n_symbols"],
+        "body_invariance": None if table is None else table.info["body_invariance"],
         "comparison": comparison,
         "stage_seconds": {k: round(v, 3) for k, v in stages.items()},
         "files": ["summary_table.txt", "summary_table.csv", "posterior.nc", "goal_posterior.png"]

@@ -335,9 +335,22 @@ def observation_hash(model: Any) -> str | None:
     return None
 
 
+def _pooled_alphabets(models: Mapping[str, Any]) -> list[str]:
+    """Names of the posteriors whose demonstration was symbolised in an alphabet pooled with
+    their own imitator's candidates (``settings["body_invariance"]``, goalbayes.models
+    .other_body): their observations differ between imitators."""
+    out = []
+    for name, m in models.items():
+        record = (getattr(m, "settings", None) or {}).get("body_invariance")
+        if isinstance(record, Mapping) and record.get("alphabet") == "pooled":
+            out.append(str(name))
+    return out
+
+
 def _check_same_data(models: Mapping[str, Any], keys: Sequence[str] | None = None) -> None:
     """Refuse models of different recordings (by the hash of the raw series, when every
-    model records one), or of different observations of the same recording."""
+    model records one), or of different observations of the same recording (naming the
+    imitators whose pooled alphabets make their observations differ)."""
     hashes = {name: observation_hash(m) for name, m in models.items()}
     known = {k: h for k, h in hashes.items() if h is not None}
     if len(set(known.values())) > 1:
@@ -349,6 +362,23 @@ def _check_same_data(models: Mapping[str, Any], keys: Sequence[str] | None = Non
         )
     one_recording = len(known) == len(models) > 1
     same = " (the same recording, observed differently: other symbol settings?)" * one_recording
+    pooled = _pooled_alphabets(models)
+    try:
+        _check_same_observations(models, keys, same)
+    except ValueError as exc:
+        if not pooled:
+            raise
+        raise ValueError(
+            f"{exc}: {', '.join(pooled)} symbolise the demonstration in an alphabet pooled "
+            "with their own imitator's candidates, so each observes other swings; compare "
+            "imitators on one alphabet (goalbayes.models.other_body.infer_bodies) or with "
+            "body_invariance='none'"
+        ) from None
+
+
+def _check_same_observations(
+    models: Mapping[str, Any], keys: Sequence[str] | None, same: str = ""
+) -> None:
     ref_name, ref = None, None
     for name, m in models.items():
         obs = _observed(m)

@@ -147,8 +147,11 @@ def infer_goal(
         progress: tqdm bars for the table build (its stages) and the SVI steps; ``None``:
             on when stderr is a terminal, ``False``: off.
         **table_kwargs: Passed to :func:`build_likelihood_table` (num_trials,
-            embedding_lags, duration, tempering, ...); a keyword it does not take is
-            refused here, with the closest valid one.
+            embedding_lags, duration, tempering, ...), e.g. ``body_invariance="none"``:
+            the plain method for an imitator whose body differs from the demonstrator's,
+            which by default uses the different-body measures
+            (:mod:`goalbayes.models.other_body`; ``settings["body_invariance"]``); a keyword
+            it does not take is refused here, with the closest valid one.
 
     Returns:
         A :class:`~goalbayes.inference.GoalPosterior` over G (and the other axes), with

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from goalbayes._validation import interval
+from goalbayes._validation import interval, one_of
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow import ConfigError, DemonstrationConfig, regular_grid
 
@@ -97,6 +97,8 @@ class GoalTableConfig(GoalGridConfig):
         embedding_lags: Delay-embedding lags of the symbolisation (>= 1).
         n_neighbors: K of the K-NN distances of the Weibull-gamma mixture (>= 1).
         max_components: Largest number of mixture components of the symbolisation (>= 1).
+        body_invariance: Which imitators use the different-body measures of the table
+            (none, different, all; goalbayes.models.other_body).
     """
 
     # 20 candidates per goal (the shared DEFAULT.num_actions), not the former 8: the
@@ -112,6 +114,9 @@ class GoalTableConfig(GoalGridConfig):
     embedding_lags: int = DEFAULT.embedding_lags
     n_neighbors: int = DEFAULT.n_neighbors
     max_components: int = DEFAULT.max_components
+    # issue 29: an imitator whose mass or length differ from the demonstration's body uses
+    # the different-body measures (goalbayes.models.other_body); "none": the plain method
+    body_invariance: str = "different"
 
     _parameter_constraints: ClassVar[Mapping[str, Any]] = {
         # >= 2: the dispersion across mental simulations needs two (issue 26)
@@ -119,6 +124,7 @@ class GoalTableConfig(GoalGridConfig):
         "embedding_lags": interval(Integral, 1, None, closed="left"),
         "n_neighbors": interval(Integral, 1, None, closed="left"),
         "max_components": interval(Integral, 1, None, closed="left"),
+        "body_invariance": one_of("none", "different", "all"),
     }
 
     def validate(self) -> None:
@@ -157,6 +163,7 @@ class GoalTableConfig(GoalGridConfig):
         from goalbayes.models.goal import build_likelihood_table
 
         options.setdefault("axes", {"G": self.goals})
+        options.setdefault("body_invariance", self.body_invariance)
         return build_likelihood_table(
             demonstration,
             method=self.method(),
