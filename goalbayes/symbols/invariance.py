@@ -47,6 +47,7 @@ from goalbayes.dimension import (
     autocorrelation_time,
 )
 from goalbayes.features import delay_embed
+from goalbayes.names import DEFAULT_BACKEND
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
 from goalbayes.symbols.likelihood import DoFLikelihood, as_movements
 from goalbayes.symbols.transitions import joint_probabilities, transition_counts
@@ -132,7 +133,7 @@ def calibration_trajectory(
     dt: float,
     sample_step: float | None = None,
     num_samples: int | None = None,
-    backend: str = "numba",
+    backend: str = DEFAULT_BACKEND,
 ) -> Trajectory:
     """The imitator's own body at torque noise 1: one action per goal, for :func:`noise_factor`.
 
