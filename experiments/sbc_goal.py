@@ -46,7 +46,6 @@ class Config(GoalTableConfig):
         "transient": 5.0,
         "goal_step": 0.45,
         "num_trials": 2,
-        "candidate_duration": 15.0,
         "num_replicates": 2,
         "num_bins": 2,
         "taus": (1.0,),
@@ -56,10 +55,11 @@ class Config(GoalTableConfig):
     # simulate their own candidates (10 goals x 6 x 40 s: 451 s for the 200-replicate run;
     # 20 x 60 s would take about 5x as long). The symbol settings (lags, K, selection,
     # pseudocount) are the shared ones. So this SBC checks the model at 6 candidates per
-    # goal, a noisier likelihood than the default's (notes/inference_report.md).
+    # goal, a noisier likelihood than the default's (notes/inference_report.md). The
+    # candidates are as long as the demonstrations (candidate_duration None): the former
+    # 40-s candidates against 60-s demonstrations did not test what the product runs.
     goal_step: float = 0.1
     num_trials: int = 6
-    candidate_duration: float = 40.0
     num_replicates: int = 200
     num_bins: int = 5
     taus: tuple[float, ...] = (1.0, 0.3, 0.1)

@@ -34,15 +34,14 @@ import torch
 
 from goalbayes.features import bottom_passages
 from goalbayes.models.goal_table import (
+    PENDULUM_GOAL_BANDWIDTH,
     LikelihoodTable,
-    dm_log_lik,
-    effective_counts,
-    implied_tempering,
-    mean_run_length,
+    assemble_table,
+    check_candidate_length,
+    matched_duration,
     resolve_method,
-    smooth_over_goals,
 )
-from goalbayes.sim import Body, Trajectory, one_trial
+from goalbayes.sim import Body, PendulumBody, Trajectory, one_trial
 from goalbayes.symbols.likelihood import DoFLikelihood
 from goalbayes.symbols.method import MethodConfig
 from goalbayes.symbols.transitions import transition_counts
@@ -165,9 +164,9 @@ def build_body_table(
     likelihood: DoFLikelihood | None = None,
     method: MethodConfig | None = None,
     num_trials: int | None = None,
-    duration: float = 60.0,
+    duration: float | None = None,
     transient: float = 10.0,
-    goal_bandwidth: float = 0.0,
+    goal_bandwidth: float | None = None,
     tempering: float = 1.0,
     seed: int = 0,
     candidates: Any = None,
@@ -185,10 +184,16 @@ def build_body_table(
         method: The method settings; ``None``: :data:`goalbayes.symbols.DEFAULT`.
         num_trials: Mental simulations per goal (>= 2 to estimate the inflation);
             ``None``: ``method.num_actions``.
-        duration, transient: Seconds per simulated action and seconds dropped.
+        duration: Seconds per simulated action; ``None`` (the default) keeps exactly the
+            demonstration's samples after the transient, at the body's ``dt``
+            (:func:`~goalbayes.models.goal_table.matched_duration`); another value warns.
+        transient: Seconds dropped from the start of every candidate.
         goal_bandwidth: Kernel sd (in the goal's unit) pooling candidate counts over
             neighbouring goals on the same side of the feasibility boundary; 0 keeps every
-            goal's own candidates.
+            goal's own candidates. ``None``: the pendulum's
+            :data:`~goalbayes.models.goal_table.PENDULUM_GOAL_BANDWIDTH` (rad) for a
+            :class:`~goalbayes.sim.PendulumBody`, 0 for other bodies (no value was chosen
+            in their goal units).
         tempering: Exponent in (0, 1]; 1 (the default) is the stated model itself.
         seed: Seed of the candidates (every goal shares trial ``j``'s random numbers).
         candidates: The candidates already simulated (to share them between
@@ -207,6 +212,8 @@ def build_body_table(
     """
     if isinstance(tempering, str) or not 0 < float(tempering) <= 1:
         raise ValueError(f"tempering must be a float in (0, 1], got {tempering!r}")
+    if goal_bandwidth is None:
+        goal_bandwidth = PENDULUM_GOAL_BANDWIDTH if isinstance(body, PendulumBody) else 0.0
     if not float(goal_bandwidth) >= 0:
         raise ValueError(f"goal_bandwidth must be >= 0, got {goal_bandwidth!r}")
     grid = body.default_goals() if goals is None else goals
@@ -217,6 +224,14 @@ def build_body_table(
     pos = body.positions(demonstration)
     if not bool(torch.isfinite(pos).all()):
         raise ValueError("the demonstration contains NaN or inf")
+    demo_steps = int(pos.shape[-2])
+    demo_dt = getattr(demonstration, "dt", None)
+    if demo_dt is not None and not np.isclose(float(demo_dt), float(body.dt)):
+        raise ValueError(
+            f"the demonstration is sampled every {float(demo_dt):g} s, the body simulates at "
+            f"{float(body.dt):g} s: give the body the demonstration's dt"
+        )
+    duration, matched = matched_duration(demo_steps, float(body.dt), transient, duration)
     given = likelihood is not None
     if likelihood is None:
         likelihood = DoFLikelihood.fit(pos, method=method, random_state=0)
@@ -224,39 +239,46 @@ def build_body_table(
     goal_t = torch.as_tensor(g, dtype=DTYPE)
     if candidate_counts is not None:
         counts = _given_counts(candidate_counts, likelihood, g.size, given)
+        cand_steps = demo_steps  # symbolised by the caller, who chose their length
     else:
-        counts = _candidate_counts(
-            body, likelihood, goal_t, candidates, method, seed, duration, transient
-        )  # (G, trials, M, M)
-    eff, inflation = effective_counts(counts, likelihood.pseudocount)
+        cand = _candidates(body, goal_t, candidates, method, seed, duration, transient)
+        cand_steps = int(cand.shape[-2])
+        if candidates is not None and cand_steps != demo_steps:
+            matched_duration(demo_steps, float(body.dt), 0.0, cand_steps * float(body.dt))
+        else:
+            check_candidate_length(cand_steps, demo_steps, matched)
+        counts = likelihood.counts(cand)  # (G, trials, M, M)
     infeasible = np.asarray(body.is_infeasible(goal_t), dtype=bool)
     if goal_bandwidth > 0:
-        boundary = feasibility_boundary(g, infeasible)
-        eff = smooth_over_goals(eff, g, np.asarray(boundary), float(goal_bandwidth))
-    conc = likelihood.pseudocount + eff
+        feasibility_boundary(g, infeasible)  # one boundary, or a one-line ValueError
     describe = getattr(body, "to_dict", None)
     info = {
         "body": describe() if callable(describe) else {"type": type(body).__name__},
         "goal_name": str(body.goal_name),
-        "num_trials": int(counts.shape[1]),
-        "duration": float(duration),
-        "transient": float(transient),
-        "embedding_lags": int(likelihood.embedding_lags),
-        "n_symbols": int(likelihood.n_symbols),
-        "pseudocount": float(likelihood.pseudocount),
-        "candidate_seed": int(seed),
         "method": likelihood.info.get("method", method.to_dict()),
-        "goal_bandwidth": float(goal_bandwidth),
-        "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over cycles)",
-        "variance_inflation": inflation,
-        "implied_tempering": implied_tempering(conc, obs),
-        "mean_run_length": mean_run_length(likelihood),
     }
-    return LikelihoodTable({"G": g}, conc, dm_log_lik(conc, obs), obs, float(tempering), info, None)
+    return assemble_table(
+        {"G": g},
+        counts,
+        obs,
+        likelihood,
+        side=infeasible,
+        goal_bandwidth=float(goal_bandwidth),
+        tempering=tempering,
+        info=info,
+        settings={
+            "duration": duration,
+            "transient": transient,
+            "candidate_seed": seed,
+            "dt": float(body.dt),
+            "demo_steps": demo_steps,
+            "candidate_steps": cand_steps,
+        },
+    )
 
 
-def _candidate_counts(body, likelihood, goals, candidates, method, seed, duration, transient):
-    """``(n_G, n_trials, M, M)`` counts of the (simulated or given) candidates."""
+def _candidates(body, goals, candidates, method, seed, duration, transient) -> torch.Tensor:
+    """``(n_G, n_trials, T, D)`` positions of the (simulated or given) candidates."""
     if candidates is None:
         candidates = body.simulate(
             body.controller(goals),
@@ -271,7 +293,7 @@ def _candidate_counts(body, likelihood, goals, candidates, method, seed, duratio
             f"candidates must be (n_G={goals.numel()}, n_trials, T, D) positions, got "
             f"{tuple(cand.shape)}"
         )
-    return likelihood.counts(cand)
+    return cand
 
 
 def _given_counts(counts: Any, likelihood: DoFLikelihood, n_goals: int, given: bool):

@@ -34,6 +34,7 @@ import numpy as np
 import pyro
 import pyro.distributions as dist
 import torch
+from pyro import poutine
 from pyro.infer import Predictive
 from pyro.ops.indexing import Vindex
 
@@ -178,7 +179,12 @@ def _predictive_fn(demo: Trajectory, table: LikelihoodTable, body: Pendulum):
 
 
 def _predicted_counts(table: LikelihoodTable, draws: Mapping[str, np.ndarray], seed: int):
-    """``(n, n_obs, M, M)`` transition counts drawn from the grid model at latent draws."""
+    """``(n, n_obs, M, M)`` transition counts drawn from the grid model at latent draws.
+
+    The model runs unconditioned (``poutine.uncondition``): every swing is simulated, from
+    one chain drawn per latent draw (:class:`~goalbayes.models.transition_rows
+    .SharedChainSwings`), never returned as the observed value.
+    """
     axes = table.axes
     n = len(next(iter(draws.values())))
     idx = {
@@ -187,7 +193,10 @@ def _predicted_counts(table: LikelihoodTable, draws: Mapping[str, np.ndarray], s
     probs = {k: torch.ones(len(g), dtype=DTYPE) / len(g) for k, g in axes.items()}
     pyro.set_rng_seed(seed)
     pred = Predictive(
-        goal_model_grid, posterior_samples=idx, return_sites=[OBSERVATION_SITE], parallel=True
+        poutine.uncondition(goal_model_grid),
+        posterior_samples=idx,
+        return_sites=[OBSERVATION_SITE],
+        parallel=True,
     )
     m = table.observation_counts.shape[-1]
     return pred(table, probs)[OBSERVATION_SITE].reshape(n, table.n_obs, m, m).numpy()
@@ -494,7 +503,55 @@ def _infer_user_model(
     tm = float((demonstration.body if body is None else body).theta_min)
     post.infeasible = lambda v: np.asarray(v["G"]) < np.asarray(v.get("theta_min", tm)) - 1e-9
     post.settings.update(engine=engine, model=getattr(program, "__name__", "user model"))
+    post.observed, post.predictive = _user_predictive(program, demonstration, kwargs)
     return post
+
+
+def _user_predictive(program: Callable[..., Any], demonstration: Any, kwargs: Mapping[str, Any]):
+    """The observed values of a user's program and its predictive simulator.
+
+    Returns:
+        ``(observed, predict)``: ``name -> array`` of the observed sites inside the
+        observation plate, and ``(draws, seed) -> {name: (n, ...)}`` that runs the program
+        through ``pyro.infer.Predictive`` *unconditioned* (``poutine.uncondition``) at the
+        latent draws, so every observation is simulated (from the drawn, not the observed,
+        values of the sites before it). A latent carrying ``infer["values"]`` (a grid
+        engine's enumerated site) is set to the index of the nearest grid value.
+    """
+    from goalbayes.inference import OBS_PLATE
+
+    with poutine.block():
+        tr = poutine.trace(program).get_trace(demonstration, **kwargs)
+    observed, grids = {}, {}
+    for name, site in tr.nodes.items():
+        if site["type"] != "sample" or name.startswith("_"):
+            continue
+        in_plate = any(f.name == OBS_PLATE for f in site["cond_indep_stack"])
+        if site["is_observed"] and in_plate and not site["infer"].get("is_auxiliary"):
+            if type(site["fn"]).__name__ != "Unit":  # pyro.factor: nothing to simulate
+                observed[name] = site["value"].detach().numpy()
+        elif not site["is_observed"] and site["infer"].get("values") is not None:
+            grids[name] = np.asarray(site["infer"]["values"], dtype=np.float64)
+        elif not site["is_observed"] and site["fn"].has_enumerate_support:
+            grids[name] = np.arange(site["fn"].enumerate_support().numel(), dtype=np.float64)
+
+    def predict(draws: Mapping[str, np.ndarray], seed: int) -> dict[str, np.ndarray]:
+        n = len(next(iter(draws.values())))
+        samples = {}
+        for k, v in draws.items():
+            v = np.asarray(v)
+            if k in grids:
+                samples[k] = torch.as_tensor(_nearest(grids[k], v), dtype=torch.long)
+            else:
+                samples[k] = torch.as_tensor(v, dtype=DTYPE)
+        pyro.set_rng_seed(seed)
+        pred = Predictive(
+            poutine.uncondition(program), posterior_samples=samples,
+            return_sites=list(observed), parallel=False,
+        )(demonstration, **kwargs)  # fmt: skip
+        return {k: pred[k].detach().reshape(n, *observed[k].shape).numpy() for k in observed}
+
+    return observed, (predict if observed else None)
 
 
 def _goal_axes(grid, prior_g) -> dict[str, np.ndarray]:

@@ -44,6 +44,7 @@ Pure: no I/O.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -55,7 +56,7 @@ from scipy.special import gammaln
 from goalbayes.features import bottom_passages
 from goalbayes.models.interpolation import multilinear
 from goalbayes.models.kinematic import KinematicTable, kinematic_table
-from goalbayes.models.transition_rows import TransitionRows
+from goalbayes.models.transition_rows import SharedChainSwings, TransitionRows
 from goalbayes.sim import Pendulum, Trajectory, one_trial
 from goalbayes.symbols.likelihood import DoFLikelihood, simulate_candidates
 from goalbayes.symbols.method import DEFAULT, MethodConfig
@@ -63,13 +64,16 @@ from goalbayes.symbols.transitions import conditional_probabilities, transition_
 
 __all__ = [
     "BODY_AXES",
+    "PENDULUM_GOAL_BANDWIDTH",
     "LikelihoodTable",
+    "assemble_table",
     "TransitionRows",
     "build_likelihood_table",
     "default_goal_grid",
     "dm_log_lik",
     "effective_counts",
     "implied_tempering",
+    "matched_duration",
     "mean_run_length",
     "grid_sites",
     "observe_transitions",
@@ -85,6 +89,11 @@ DEFAULT_GOAL_MAX = 0.9
 DEFAULT_GOAL_STEP = 0.05
 BODY_AXES = ("theta_min", "mass", "length")
 _BODY_KEYS = ("mass", "length", "gravity", "theta_min", "noise_std")
+#: Kernel sd (rad) pooling a pendulum's candidate counts over neighbouring goals, chosen on
+#: demonstration seeds 1000-1004 (pi/6, both kinds) as the smallest of 0, 0.05, 0.1, 0.2
+#: whose median total variation between two candidate seeds was below 0.05 (0.69, 0.22,
+#: 0.084, 0.036). Other bodies' goals have other units: their default is 0 (no pooling).
+PENDULUM_GOAL_BANDWIDTH = 0.2
 
 
 def default_goal_grid() -> np.ndarray:
@@ -118,10 +127,15 @@ def grid_sites(table: LikelihoodTable, priors: Mapping[str, torch.Tensor]) -> tu
 def observe_transitions(table: LikelihoodTable, concentration: torch.Tensor, extra=None) -> None:
     """The swing plate with the observed site ``"transitions"`` (Polya-urn order).
 
+    The site's distribution is :class:`SharedChainSwings`: conditioned, swing ``n`` is scored
+    given the observed swings before it; unconditioned (``poutine.uncondition``, as the
+    predictive functions of :mod:`goalbayes.models.goal` run it) every swing is drawn from
+    one drawn chain, a draw from the joint.
+
     Args:
         table: The likelihood table (observed counts, tempering).
-        concentration: ``(..., M, M)``, the plate's slot (size 1) in its batch shape when
-            enumerated; swing ``n`` adds the counts of the swings before it.
+        concentration: ``(..., M, M)`` the chain's concentrations, the plate's slot (size 1)
+            in its batch shape when enumerated.
         extra: Optional callable adding further observed sites of the same swings inside
             the plate (the composite model's turning points).
     """
@@ -129,9 +143,8 @@ def observe_transitions(table: LikelihoodTable, concentration: torch.Tensor, ext
     from pyro import poutine
 
     obs = torch.as_tensor(table.observation_counts, dtype=DTYPE)
-    before = torch.as_tensor(sequential_counts(table.observation_counts), dtype=DTYPE)
     with pyro.plate("observations", table.n_obs), poutine.scale(scale=table.tempering):
-        pyro.sample("transitions", TransitionRows(concentration + before, obs.sum(-1)), obs=obs)
+        pyro.sample("transitions", SharedChainSwings(concentration, obs.sum(-1)), obs=obs)
         if extra is not None:
             extra()
 
@@ -410,7 +423,7 @@ def build_likelihood_table(
     likelihood: DoFLikelihood | None = None,
     method: MethodConfig | None = None,
     num_trials: int | None = None,
-    duration: float = 60.0,
+    duration: float | None = None,
     transient: float = 10.0,
     embedding_lags: int | None = None,
     n_neighbors: int | None = None,
@@ -419,7 +432,7 @@ def build_likelihood_table(
     tempering: float = 1.0,
     seed: int = 0,
     backend: str = "numba",
-    goal_bandwidth: float = 0.2,
+    goal_bandwidth: float = PENDULUM_GOAL_BANDWIDTH,
 ) -> LikelihoodTable:
     """Simulate candidates on a grid (common random numbers) and build the swing likelihood.
 
@@ -437,7 +450,10 @@ def build_likelihood_table(
             :data:`goalbayes.symbols.DEFAULT`. Recorded in ``info["method"]``.
         num_trials: Mental simulations per grid point (>= 2 to estimate the inflation);
             ``None``: ``method.num_actions`` (20 in the shared configuration).
-        duration, transient: Seconds per simulated action and seconds dropped.
+        duration: Seconds per simulated action; ``None`` (the default) keeps exactly the
+            demonstration's samples after the transient (:func:`matched_duration`); another
+            value warns, since mismatched candidates bias the posterior.
+        transient: Seconds dropped from the start of every candidate.
         embedding_lags, n_neighbors, max_components, pseudocount: Symbol settings that
             override the fields of ``method`` (``None``: the method's).
         tempering: Exponent in (0, 1]; 1 (the default) is the stated model itself.
@@ -446,9 +462,8 @@ def build_likelihood_table(
         goal_bandwidth: Kernel sd (rad) pooling candidate counts over neighbouring goals
             on the same side of the barrier (:func:`smooth_over_goals`, a local-likelihood
             surrogate of the chain over G); 0 keeps every grid point's own candidates. The
-            default 0.2 was chosen on demonstration seeds 1000-1004 (pi/6, both kinds) as the
-            smallest of 0, 0.05, 0.1, 0.2 whose median total variation between two candidate
-            seeds was below 0.05 (0.69, 0.22, 0.084, 0.036).
+            default :data:`PENDULUM_GOAL_BANDWIDTH` (0.2) and the seeds that chose it are
+            documented there.
 
     Returns:
         The table, ``log_lik`` of shape ``(*grid, n_swings)``.
@@ -478,6 +493,11 @@ def build_likelihood_table(
         pseudocount=pseudocount,
     )
     num_trials = method.num_actions
+    if not float(goal_bandwidth) >= 0:
+        raise ValueError(f"goal_bandwidth must be >= 0, got {goal_bandwidth!r}")
+    duration, matched = matched_duration(
+        demonstration.num_steps, demonstration.dt, transient, duration
+    )
     if likelihood is None:
         likelihood = DoFLikelihood.fit(demonstration, method=method, random_state=0)
     obs = swing_observations(likelihood, demonstration)
@@ -500,31 +520,9 @@ def build_likelihood_table(
     )
     shape = tuple(len(v) for v in axes.values())
     counts = likelihood.counts(cand)  # (B, trials, M, M)
-    m = likelihood.n_symbols
-    eff, inflation = effective_counts(counts, likelihood.pseudocount)
+    check_candidate_length(cand.num_steps, demonstration.num_steps, matched)
     barrier = flat.get("theta_min", np.full(len(flat["G"]), float(body.theta_min)))
-    eff = smooth_over_goals(
-        eff.reshape(*shape, m, m), axes["G"], barrier.reshape(shape)[0], goal_bandwidth
-    ).reshape(-1, m, m)
-    conc = likelihood.pseudocount + eff
-    ll = dm_log_lik(conc, obs)  # (B, n_obs)
-    info = {
-        "body": {k: float(getattr(body, k)) for k in _BODY_KEYS},
-        "demo_body": {k: float(getattr(demonstration.body, k)) for k in _BODY_KEYS},
-        "num_trials": int(num_trials),
-        "duration": float(duration),
-        "transient": float(transient),
-        "embedding_lags": int(likelihood.embedding_lags),
-        "n_symbols": int(m),
-        "pseudocount": float(likelihood.pseudocount),
-        "candidate_seed": int(seed),
-        "method": _recorded_method(likelihood, method),
-        "goal_bandwidth": float(goal_bandwidth),
-        "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over swings)",
-        "variance_inflation": inflation.reshape(shape),
-        "implied_tempering": implied_tempering(conc, obs),
-        "mean_run_length": mean_run_length(likelihood),
-    }
+    side = (flat["G"] < barrier).reshape(shape)  # the barrier's side of every grid point
     tms = flat.get("theta_min", float(body.theta_min))
     kin = kinematic_table(cand, flat, demonstration, tms, len(likelihood.demo_symbols[0]))
     if len(kin.apex) != obs.shape[0]:
@@ -534,15 +532,154 @@ def build_likelihood_table(
     kin = KinematicTable(
         kin.hit_prob.reshape(shape), kin.mu.reshape(shape), kin.sd.reshape(shape), kin.apex, kin.hit
     )
-    return LikelihoodTable(
+    info = {
+        "body": {k: float(getattr(body, k)) for k in _BODY_KEYS},
+        "demo_body": {k: float(getattr(demonstration.body, k)) for k in _BODY_KEYS},
+        "method": _recorded_method(likelihood, method),
+    }
+    return assemble_table(
         axes,
-        conc.reshape(*shape, m, m),
-        ll.reshape(*shape, obs.shape[0]),
+        counts.reshape(*shape, *counts.shape[1:]),
         obs,
-        float(tempering),
-        info,
-        kin,
+        likelihood,
+        side=side,
+        goal_bandwidth=goal_bandwidth,
+        tempering=tempering,
+        info=info,
+        settings={
+            "duration": duration,
+            "transient": transient,
+            "candidate_seed": seed,
+            "dt": demonstration.dt,
+            "demo_steps": demonstration.num_steps,
+            "candidate_steps": cand.num_steps,
+        },
+        kinematic=kin,
     )
+
+
+def matched_duration(
+    kept_steps: int, dt: float, transient: float, duration: float | None
+) -> tuple[float, bool]:
+    """The seconds each candidate is simulated for, and whether it matches the demonstration.
+
+    The symbols' rates scale with the size of the reference set (docs/science.md §4.1), so a
+    candidate of another length than the demonstration's kept part has other transitions
+    even at the true goal (issue 22: chi-square/df 6-19 between 40-s candidates and a 60-s
+    demonstration at the true G, 0.7 at matched length). By default the candidates keep
+    exactly the demonstration's samples: ``duration = transient + kept_steps * dt``.
+
+    Args:
+        kept_steps: Samples of the demonstration (transient already dropped).
+        dt: Its sampling interval (s); the candidates are simulated at the same one.
+        transient: Seconds dropped from the start of every candidate.
+        duration: The caller's override, or ``None`` for the matched length.
+
+    Returns:
+        ``(duration, matched)``.
+
+    Warns:
+        UserWarning: when ``duration`` keeps another length than the demonstration's.
+    """
+    kept = int(kept_steps) * float(dt)
+    if duration is None:
+        return float(transient) + kept, True
+    if not float(duration) > float(transient):
+        raise ValueError(
+            f"duration must exceed transient ({transient:g} s), got {duration!r}; "
+            "omit duration to match the demonstration"
+        )
+    cand_steps = int(round(float(duration) / dt)) - int(round(float(transient) / dt))
+    if cand_steps != int(kept_steps):
+        warnings.warn(
+            f"candidates keep {cand_steps * dt:g} s against the demonstration's {kept:g} s: "
+            "symbols depend on the reference-set size, so their transitions differ from the "
+            "demonstration's even at the true goal (a biased, overconfident posterior); omit "
+            "duration to match",
+            UserWarning,
+            stacklevel=3,
+        )
+        return float(duration), False
+    return float(duration), True
+
+
+def check_candidate_length(candidate_steps: int, demo_steps: int, matched: bool) -> None:
+    """Refuse matched candidates whose kept length is not the demonstration's (internal).
+
+    Raises:
+        ValueError: if ``matched`` and the two lengths differ.
+    """
+    if matched and int(candidate_steps) != int(demo_steps):
+        raise ValueError(
+            f"internal: matched candidates keep {candidate_steps} samples, the demonstration "
+            f"{demo_steps}"
+        )  # pragma: no cover
+
+
+def assemble_table(
+    axes: Mapping[str, np.ndarray],
+    counts: np.ndarray,
+    obs: np.ndarray,
+    likelihood: DoFLikelihood,
+    *,
+    side: np.ndarray,
+    goal_bandwidth: float,
+    tempering: float,
+    info: Mapping[str, Any],
+    settings: Mapping[str, Any],
+    kinematic: KinematicTable | None = None,
+) -> LikelihoodTable:
+    """The one pipeline from candidate counts to the table (every body's builder ends here).
+
+    Effective counts ``C / V`` (:func:`effective_counts`), pooled over neighbouring goals
+    within each side of the barrier (:func:`smooth_over_goals`), plus the pseudocount; the
+    leave-one-swing-out terms (:func:`dm_log_lik`); the settings every table records.
+
+    Args:
+        axes: Ordered ``name -> (n_a,)`` grids, ``"G"`` first.
+        counts: ``(*grid, T, M, M)`` transition counts of each candidate trial.
+        obs: ``(n_obs, M, M)`` the demonstration's swings (or cycles).
+        likelihood: The DoFLikelihood fitted on the demonstration.
+        side: ``(*grid)`` bool, the side of the barrier (or feasibility boundary) of every
+            grid point; pooling never crosses it.
+        goal_bandwidth: Kernel sd along G (the goal's unit); 0 keeps each point's counts.
+        tempering: Exponent in (0, 1].
+        info: The builder's own entries (body, method, ...), first in ``table.info``.
+        settings: ``duration``, ``transient``, ``candidate_seed``, ``dt``, ``demo_steps``,
+            ``candidate_steps``.
+        kinematic: The turning points (pendulum only).
+
+    Returns:
+        The table, ``concentration`` ``(*grid, M, M)`` and ``log_lik`` ``(*grid, n_obs)``.
+    """
+    shape = tuple(len(v) for v in axes.values())
+    m = likelihood.n_symbols
+    eff, inflation = effective_counts(np.asarray(counts), likelihood.pseudocount)
+    eff = smooth_over_goals(eff, axes["G"], None, float(goal_bandwidth), side=side)
+    conc = likelihood.pseudocount + eff
+    out = dict(info) | {
+        "num_trials": int(np.asarray(counts).shape[-3]),
+        "duration": float(settings["duration"]),
+        "transient": float(settings["transient"]),
+        "dt": float(settings["dt"]),
+        "demo_steps": int(settings["demo_steps"]),
+        "candidate_steps": int(settings["candidate_steps"]),
+        "matched_length": int(settings["demo_steps"]) == int(settings["candidate_steps"]),
+        "embedding_lags": int(likelihood.embedding_lags),
+        "n_symbols": int(m),
+        "pseudocount": float(likelihood.pseudocount),
+        "candidate_seed": int(settings["candidate_seed"]),
+        "goal_bandwidth": float(goal_bandwidth),
+        "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over swings or cycles)",
+        "variance_inflation": inflation.reshape(shape),
+        "implied_tempering": implied_tempering(conc, obs),
+        "mean_run_length": mean_run_length(likelihood),
+    }
+    ll = dm_log_lik(conc, obs)
+    return LikelihoodTable(
+        dict(axes), conc.reshape(*shape, m, m), ll.reshape(*shape, obs.shape[0]), obs,
+        float(tempering), out, kinematic,
+    )  # fmt: skip
 
 
 def resolve_method(method: MethodConfig | None = None, **overrides: Any) -> MethodConfig:

@@ -91,7 +91,8 @@ class GoalTableConfig(GoalGridConfig):
         num_trials: Simulated candidate actions per goal of the grid (>= 1); the shared
             ``DEFAULT.num_actions``.
         candidate_duration: Seconds of each candidate action (> transient; the same
-            transient is dropped as from the demonstration).
+            transient is dropped as from the demonstration); ``None`` (the default): as long
+            as the demonstration, the only length whose symbols compare (a mismatch warns).
         embedding_lags: Delay-embedding lags of the symbolisation (>= 1).
         n_neighbors: K of the K-NN distances of the Weibull-gamma mixture (>= 1).
         max_components: Largest number of mixture components of the symbolisation (>= 1).
@@ -106,7 +107,7 @@ class GoalTableConfig(GoalGridConfig):
     # demonstrations at both (1006 pi/6 achieved, 1009 pi/8 failed); time 3.8-4.0 s at 8
     # and 7.1-8.1 s at 20 (seed 1000, idle machine), within the 15-s target.
     num_trials: int = DEFAULT.num_actions
-    candidate_duration: float = 60.0
+    candidate_duration: float | None = None
     embedding_lags: int = DEFAULT.embedding_lags
     n_neighbors: int = DEFAULT.n_neighbors
     max_components: int = DEFAULT.max_components
@@ -116,7 +117,7 @@ class GoalTableConfig(GoalGridConfig):
         for name in ("num_trials", "embedding_lags", "n_neighbors", "max_components"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.candidate_duration <= self.transient:
+        if self.candidate_duration is not None and self.candidate_duration <= self.transient:
             raise ConfigError("candidate_duration must exceed transient")
 
     def method(self) -> MethodConfig:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from pyro.distributions import TorchDistribution, constraints
 
-__all__ = ["TransitionRows"]
+__all__ = ["SharedChainSwings", "TransitionRows"]
 
 
 class TransitionRows(TorchDistribution):
@@ -87,15 +87,79 @@ class TransitionRows(TorchDistribution):
         shape = self._extended_shape(sample_shape)
         with torch.no_grad():
             q = torch.distributions.Dirichlet(self.concentration).sample(sample_shape)
-            left = self.total_count.expand(shape[:-1]).clone()
-            rest = torch.ones_like(left)
-            out = torch.zeros(shape, dtype=self.concentration.dtype)
-            m = shape[-1]
-            for j in range(m - 1):
-                pj = (q[..., j] / rest.clamp_min(1e-300)).clamp(0.0, 1.0)
-                xj = torch.distributions.Binomial(left, probs=pj).sample()
-                out[..., j] = xj
-                left = left - xj
-                rest = rest - q[..., j]
-            out[..., m - 1] = left
-        return out
+            return multinomial_rows(q, self.total_count, shape)
+
+
+def multinomial_rows(q: torch.Tensor, total_count: torch.Tensor, shape: torch.Size) -> torch.Tensor:
+    """``shape`` counts, row ``i`` multinomial with ``total_count[..., i]`` and ``q[..., i, :]``.
+
+    Binomial stick-breaking over the columns; ``q`` and ``total_count`` broadcast to
+    ``shape`` and ``shape[:-1]``.
+    """
+    q = q.expand(shape)
+    left = total_count.expand(shape[:-1]).clone()
+    rest = torch.ones_like(left)
+    out = torch.zeros(shape, dtype=q.dtype)
+    m = shape[-1]
+    for j in range(m - 1):
+        pj = (q[..., j] / rest.clamp_min(1e-300)).clamp(0.0, 1.0)
+        xj = torch.distributions.Binomial(left, probs=pj).sample()
+        out[..., j] = xj
+        left = left - xj
+        rest = rest - q[..., j]
+    out[..., m - 1] = left
+    return out
+
+
+class SharedChainSwings(TransitionRows):
+    """The swings of one demonstration, all realisations of one uncertain chain.
+
+    The chain's rows are ``P_i ~ Dirichlet(concentration[..., i, :])`` and every swing ``n``
+    (the last batch dimension, the observation plate) has rows ``Multinomial(n_ni, P_i)``.
+    Integrating ``P`` out, swing ``n`` given the swings before it is Dirichlet-multinomial
+    with concentration ``concentration + sum_{m<n} value_m`` (a Polya urn), so
+
+    * :meth:`log_prob` returns, per swing, that sequential term *of the value it scores*
+      (the terms sum to the exact joint of all swings);
+    * :meth:`sample` draws one chain ``P`` per batch element and then every swing from it:
+      a draw from the joint, each swing conditioned on the *drawn* earlier swings, never on
+      observed ones.
+
+    Args:
+        concentration: ``(..., M, M)`` the chain's concentrations, constant along the
+            observation plate (its slot of size 1, or absent).
+        total_count: ``(..., n_obs, M)`` row totals of the swings.
+
+    Shapes: ``batch_shape`` broadcasts ``concentration.shape[:-2]`` with
+    ``total_count.shape[:-1]`` (last dimension: the swings); ``event_shape = (M, M)``.
+    """
+
+    def __init__(
+        self,
+        concentration: torch.Tensor,
+        total_count: torch.Tensor,
+        validate_args: bool | None = None,
+    ):
+        self.chain = concentration
+        super().__init__(concentration, total_count, validate_args=validate_args)
+
+    def expand(self, batch_shape, _instance=None):  # noqa: D102
+        new = self._get_checked_instance(SharedChainSwings, _instance)
+        new.chain = self.chain
+        return super().expand(batch_shape, _instance=new)
+
+    def log_prob(self, value: torch.Tensor) -> torch.Tensor:
+        """``(..., n_obs)``: ``log p(value_n | value_{<n})`` for every swing ``n``."""
+        before = torch.cumsum(value, dim=-3) - value
+        return TransitionRows(self.chain + before, self.total_count).log_prob(value)
+
+    def sample(self, sample_shape=()) -> torch.Tensor:
+        """One chain per batch element (shared by its swings), then every swing from it."""
+        sample_shape = torch.Size(sample_shape)
+        shape = self._extended_shape(sample_shape)
+        chain = self.chain
+        pad = len(self.batch_shape) - (chain.dim() - 2)
+        chain = chain.reshape((1,) * pad + tuple(chain.shape)) if pad > 0 else chain
+        with torch.no_grad():
+            q = torch.distributions.Dirichlet(chain).sample(sample_shape)
+            return multinomial_rows(q, self.total_count, shape)

@@ -34,7 +34,7 @@ from goalbayes.sim import (
 from goalbayes.symbols.method import DEFAULT
 
 ARM = TwoLinkArm(goal_grid=(0.34, 0.46, 4))
-SMALL = {"num_trials": 2, "duration": 6.0, "transient": 1.0, "seed": 5}
+SMALL = {"num_trials": 2, "transient": 1.0, "seed": 5}  # matched: 7-s candidates
 
 
 @pytest.fixture(scope="module")
@@ -104,19 +104,23 @@ def test_pendulum_body_table_equals_the_pendulum_builder():
         2.0
     )
     goals = np.array([0.0, 0.3, 0.6])
-    kw = {"num_trials": 2, "duration": 8.0, "transient": 2.0, "seed": 1}
+    kw = {"num_trials": 2, "transient": 2.0, "seed": 1}
     ref = build_likelihood_table(demo, axes={"G": goals}, **kw)
-    got = build_body_table(demo, body, goals=goals, goal_bandwidth=0.2, **kw)
+    got = build_body_table(demo, body, goals=goals, **kw)  # one default bandwidth for both
     np.testing.assert_array_equal(got.concentration, ref.concentration)
     np.testing.assert_array_equal(got.log_lik, ref.log_lik)
     np.testing.assert_array_equal(got.observation_counts, ref.observation_counts)
     assert got.info["implied_tempering"] == ref.info["implied_tempering"]
+    shared = set(ref.info) - {"body", "demo_body", "goal_name", "method"}
+    assert {k: got.info[k] for k in shared if k != "variance_inflation"} == {
+        k: ref.info[k] for k in shared if k != "variance_inflation"
+    }
 
 
 def test_precomputed_candidates_give_the_same_posterior(arm_demo, arm_post):
     goals = ARM.default_goals()
     cand = simulate_arm(
-        ARM, ReachController(goal=goals), duration=6.0, num_trials=2, seed=5, drop=1.0
+        ARM, ReachController(goal=goals), duration=7.0, num_trials=2, seed=5, drop=1.0
     )
     post = infer_goal(arm_demo, body=ARM, candidates=ARM.positions(cand), **SMALL)
     # the same posterior as the table that simulated its candidates itself (arm_table)
@@ -153,3 +157,11 @@ def test_cycle_observations_need_two_cycles(arm_demo):
     assert cycle_observations(lik, np.zeros(0, np.int64)).shape[0] == 1  # no cycles: one
     with pytest.raises(ValueError, match="complete cycle"):
         cycle_observations(lik, np.array([300]))
+
+
+def test_arm_candidates_match_the_demonstration(arm_demo, arm_table):
+    assert arm_table.info["matched_length"]
+    assert arm_table.info["candidate_steps"] == ARM.positions(arm_demo).shape[-2]
+    assert arm_table.info["goal_bandwidth"] == 0.0  # no value chosen in metres
+    with pytest.warns(UserWarning, match="omit duration to match"):
+        build_body_table(arm_demo, ARM, goals=[0.34, 0.46], duration=6.0, **SMALL)

@@ -27,10 +27,10 @@ from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
 
 TM = math.pi / 8
 GOALS = np.round(np.arange(10) * 0.1, 10)
-FAST = dict(num_trials=3, duration=30.0, transient=5.0)
+FAST = dict(num_trials=3, transient=5.0)  # candidates as long as the demonstration
 
 
-def _demo(goal, seed=3, duration=40.0, num_trials=1):
+def _demo(goal, seed=3, duration=30.0, num_trials=1):
     body = Pendulum(theta_min=TM)
     return simulate(
         body,
@@ -238,10 +238,10 @@ def test_user_errors(failed):
 
 
 def test_multi_trial_demonstration_refused_or_picked():
-    three = _demo(0.0, duration=30.0, num_trials=3)
+    three = _demo(0.0, duration=20.0, num_trials=3)
     with pytest.raises(ValueError, match="trial"):
-        infer_goal(three, grid=[0.0, 0.6], num_trials=2, duration=20.0, transient=5.0)
-    post = infer_goal(three, trial=1, grid=[0.0, 0.6], num_trials=2, duration=20.0, transient=5.0)
+        infer_goal(three, grid=[0.0, 0.6], num_trials=2, transient=5.0)
+    post = infer_goal(three, trial=1, grid=[0.0, 0.6], num_trials=2, transient=5.0)
     assert isinstance(post.mean(), float)
 
 
@@ -256,20 +256,17 @@ def test_svi_keeps_the_users_param_store(failed):
 
 
 def test_prior_restricts_default_grid():
-    demo = _demo(0.0, duration=30.0)
-    post = infer_goal(
-        demo, prior=dist.Uniform(0.0, 0.3), num_trials=2, duration=20.0, transient=5.0
-    )
+    demo = _demo(0.0, duration=20.0)
+    post = infer_goal(demo, prior=dist.Uniform(0.0, 0.3), num_trials=2, transient=5.0)
     assert post.values["G"].max() == pytest.approx(0.3)
 
 
 def test_latent_theta_min_axis():
-    demo = _demo(0.0, duration=30.0)
+    demo = _demo(0.0, duration=20.0)
     post = infer_goal(
         demo,
         grid={"G": [0.0, 0.2, 0.4, 0.6], "theta_min": [0.2, TM]},
         num_trials=2,
-        duration=20.0,
         transient=5.0,
     )
     assert set(post.names) == {"G", "theta_min"}
@@ -298,9 +295,11 @@ def test_predictive_groups_and_plots(failed_post, tmp_path):
     n_obs = failed_post.log_lik.shape[1]
     assert pp["transitions"].shape[:3] == (2, 40, n_obs)
     assert set(pp.data_vars) >= {"transitions", "changes", "hits_per_minute", "mean_energy"}
-    # predicted swings keep the observed row totals
+    # predicted swings keep the observed row totals, and are draws, not the data
     obs = idata.observed_data["transitions"].values
     np.testing.assert_array_equal(pp["transitions"].values[0, 0].sum(-1), obs.sum(-1))
+    for group in (pp, idata.prior_predictive):
+        assert float(group["changes"].values.std(axis=(0, 1)).min()) > 0
     assert idata.posterior["G_index"].dtype.kind == "i"  # arviz plots bars
     assert "setting_engine" in idata.attrs and not any(
         k.startswith("setting_") for k in idata.constant_data.data_vars
@@ -355,7 +354,7 @@ def test_kinematic_and_composite_models(failed):
     behind = post.values["G"] < TM
     w = post.weights[behind]
     assert w.max() / w.min() < 3.0
-    achieved = _demo(0.7, duration=40.0)
+    achieved = _demo(0.7, duration=30.0)
     tab_a = build_likelihood_table(achieved, axes={"G": GOALS}, seed=11, **FAST)
     post = infer_goal(achieved, table=tab_a, model="composite")
     assert abs(post.mean() - 0.7) < 0.05
@@ -419,12 +418,10 @@ def test_table_takes_a_method_config_and_overrides():
     from goalbayes.models.goal_table import resolve_method
     from goalbayes.symbols import DEFAULT
 
-    # seed 3 demonstration (25 s); a 2-goal grid, 2 candidates of 15 s: about 1 s
-    demo = _demo(0.0, duration=25.0)
+    # seed 3 demonstration (15 s kept); a 2-goal grid, 2 matched candidates: about 1 s
+    demo = _demo(0.0, duration=20.0)
     method = DEFAULT.replace(n_neighbors=5, max_components=3, num_actions=2)
-    tab = build_likelihood_table(
-        demo, axes={"G": [0.0, 0.6]}, method=method, duration=15.0, transient=5.0, seed=1
-    )
+    tab = build_likelihood_table(demo, axes={"G": [0.0, 0.6]}, method=method, transient=5.0, seed=1)
     assert tab.info["method"] == method.to_dict() and tab.info["num_trials"] == 2
     assert tab.observation_counts.shape[-1] <= 3
     assert resolve_method(method, num_actions=4, n_neighbors=None).num_actions == 4
@@ -441,3 +438,49 @@ def test_smoothing_sides_from_a_bool_array():
     by_barrier = smooth_over_goals(counts, GOALS, np.asarray(TM), 0.2)
     by_side = smooth_over_goals(counts, GOALS, None, 0.2, side=GOALS < TM)
     np.testing.assert_allclose(by_side, by_barrier, rtol=0, atol=0)
+
+
+def test_candidates_match_the_demonstration_by_default(failed):
+    """Matched lengths by default; an override that keeps another length warns (issue 22)."""
+    demo, tab = failed
+    assert tab.info["matched_length"] and tab.info["candidate_steps"] == demo.num_steps
+    assert tab.info["duration"] == pytest.approx(5.0 + demo.num_steps * demo.dt)
+    short = _demo(0.0, duration=15.0)  # 10 s kept
+    with pytest.warns(UserWarning, match="candidates keep 5 s against the demonstration's 10 s"):
+        mism = build_likelihood_table(
+            short, axes={"G": [0.0, 0.6]}, num_trials=2, n_neighbors=5, max_components=3,
+            duration=10.0, transient=5.0,
+        )  # fmt: skip
+    assert not mism.info["matched_length"] and mism.info["candidate_steps"] == 500
+    with pytest.raises(ValueError, match="omit duration"):
+        build_likelihood_table(short, axes={"G": [0.0]}, duration=5.0, transient=5.0)
+
+
+def test_predictive_draws_come_from_the_joint_and_flag_a_wrong_barrier(failed, failed_post):
+    """Predictive swings are simulated (not the data) and a wrong barrier fails the check.
+
+    Seed 3 goal-failed demonstration (theta_min = pi/8), candidates seed 11, 400 posterior
+    predictive draws (seed 0) of the total number of symbol changes over the swings: the
+    observed total lies inside the central 99 % under the right barrier and outside it
+    under the wrong barrier pi/4 (5 goals, same candidates seed).
+    """
+    demo, _ = failed
+
+    def central_99(post):
+        idx = post.sample_indices(400, 0)
+        sim = post.predictive({k: v[idx] for k, v in post.values.items()}, 0)
+        assert (
+            not (sim["transitions"] == post.observed["transitions"][None]).all(axis=(1, 2, 3)).any()
+        )
+        total = sim["changes"].sum(-1)
+        assert total.std() > 0
+        return np.quantile(total, [0.005, 0.995]), post.observed["changes"].sum()
+
+    (lo, hi), seen = central_99(failed_post)
+    assert lo <= seen <= hi
+    wrong = build_likelihood_table(
+        demo, body=Pendulum(theta_min=math.pi / 4), axes={"G": [0.0, 0.2, 0.4, 0.6, 0.8]},
+        seed=11, **FAST,
+    )  # fmt: skip
+    (lo, hi), seen = central_99(infer_goal(demo, table=wrong))
+    assert not lo <= seen <= hi, (lo, seen, hi)

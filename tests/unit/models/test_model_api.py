@@ -20,14 +20,14 @@ from goalbayes.sim import EnergyController, Pendulum, simulate
 
 TM = math.pi / 8
 GOALS = np.round(np.arange(10) * 0.1, 10)
-FAST = dict(num_trials=3, duration=30.0, transient=5.0)
+FAST = dict(num_trials=3, transient=5.0)  # candidates as long as the demonstration
 IRL_FAST = dict(tiles=(16, 16), samples_per_tile=8)
 
 
 @pytest.fixture(scope="module")
 def achieved():
     body = Pendulum(theta_min=TM)
-    demo = simulate(body, EnergyController(0.6), duration=40.0, seed=3, backend="numba")
+    demo = simulate(body, EnergyController(0.6), duration=30.0, seed=3, backend="numba")
     demo = demo.drop(5.0)
     return demo, build_likelihood_table(demo, axes={"G": GOALS}, seed=11, **FAST)
 
@@ -61,10 +61,25 @@ def test_user_model_with_every_engine(achieved):
             demo, model=apex_model, engine=engine, continuous=True, num_samples=400, svi_steps=200
         )
         assert abs(post.mean() - 0.6) < 0.05, engine
+        _check_user_predictive(post)
+    _check_user_predictive(grid)
     with pytest.raises(ValueError, match="does not take grid"):
         infer_goal(demo, model=apex_model, grid=GOALS)
     with pytest.raises(ValueError, match="not enumerable"):
         infer_goal(demo, model=apex_model, continuous=True)
+
+
+def _check_user_predictive(post, n=30):
+    """A user's program is simulated unconditioned by Predictive (seed 0): the apexes vary
+    over draws and centre on each draw's G (within 4 sd of a mean of the swings)."""
+    idx = post.sample_indices(n, 0)
+    draws = {k: v[idx] for k, v in post.values.items()}
+    sim = post.predictive(draws, 0)
+    apex = sim["apex"]
+    assert apex.shape == (n, *post.observed["apex"].shape)
+    assert apex.std(0).min() > 0 and not np.allclose(apex, post.observed["apex"])
+    tol = 4 * 0.05 / np.sqrt(apex.shape[1])
+    np.testing.assert_array_less(np.abs(apex.mean(1) - draws["G"]), tol)
 
 
 def test_named_models_and_errors(achieved):
