@@ -249,13 +249,19 @@ def build_body_table(
             check_candidate_length(cand_steps, demo_steps, matched)
         counts = likelihood.counts(cand)  # (G, trials, M, M)
     infeasible = np.asarray(body.is_infeasible(goal_t), dtype=bool)
-    if goal_bandwidth > 0:
-        feasibility_boundary(g, infeasible)  # one boundary, or a one-line ValueError
+    switches = int(np.count_nonzero(infeasible[1:] != infeasible[:-1]))
+    if goal_bandwidth > 0 or switches == 1:
+        boundary = feasibility_boundary(g, infeasible)  # one boundary, or a one-line error
+    else:
+        boundary = None  # no boundary on the grid, or several: the continuous model blends
+    if boundary is not None and isinstance(body, PendulumBody):
+        boundary = float(body.pendulum.theta_min)  # the exact barrier, as the pendulum's
     describe = getattr(body, "to_dict", None)
     info = {
         "body": describe() if callable(describe) else {"type": type(body).__name__},
         "goal_name": str(body.goal_name),
         "method": likelihood.info.get("method", method.to_dict()),
+        "barrier": boundary if boundary is not None and np.isfinite(boundary) else None,
     }
     return assemble_table(
         {"G": g},

@@ -119,10 +119,51 @@ def goal_model(table: LikelihoodTable, priors: Mapping[str, dist.Distribution]) 
     """Continuous model: every axis a continuous latent, the concentrations interpolated.
 
     Sites: ``pyro.sample(name, priors[name])`` per axis; the same observed site as
-    :func:`goal_model_grid`, its concentrations the multilinear interpolation of the table.
+    :func:`goal_model_grid`, its concentrations the interpolation of the table within the
+    side of the barrier (:meth:`LikelihoodTable.interpolate`). With a fixed barrier inside a
+    uniform prior of G, G is :func:`sided_goal`'s: the side an enumerated discrete latent,
+    the distance from the barrier a continuous one, so that no engine moves G across the
+    barrier by a gradient or blends the two sides.
     """
-    values = {name: pyro.sample(name, priors[name]) for name in table.axes}
+    values = {}
+    for name in table.axes:
+        if name == "G":
+            values[name] = sided_goal(priors[name], table.barrier)
+        else:
+            values[name] = pyro.sample(name, priors[name])
     observe_transitions(table, table.interpolate(values))
+
+
+def sided_goal(prior: dist.Distribution, barrier: float | None) -> torch.Tensor:
+    """The goal G of a uniform prior as a side of the barrier and a distance from it.
+
+    ``side ~ Categorical(lengths / (hi - lo))`` (site ``"side"``, enumerated: 0 below the
+    barrier, 1 at or above it), ``u ~ Uniform(0, 1)`` (site ``"G_offset"``) and
+    ``G = barrier -/+ u * length(side)`` (``pyro.deterministic("G")``): the same uniform
+    prior on ``[lo, hi]``, parametrised so that ``u`` near 0 is near the barrier on both
+    sides (a one-Gaussian guide of ``u`` then serves both sides). Any other prior, or no
+    barrier inside its support: the plain site ``pyro.sample("G", prior)``.
+
+    Returns:
+        The goal (shape of the enumerated side broadcast with ``u``).
+    """
+    if barrier is None or not isinstance(prior, dist.Uniform):
+        return pyro.sample("G", prior)
+    lo, hi = (float(x) for x in support_bounds(prior))
+    if not lo < barrier < hi:
+        return pyro.sample("G", prior)
+    lengths = torch.tensor([barrier - lo, hi - barrier], dtype=DTYPE)
+    side = pyro.sample(
+        "side", dist.Categorical(probs=lengths / (hi - lo)), infer={"enumerate": "parallel"}
+    )
+    u = pyro.sample("G_offset", dist.Uniform(torch.zeros((), dtype=DTYPE), 1.0))
+    sign = torch.tensor([-1.0, 1.0], dtype=DTYPE)[side]
+    g = barrier + sign * lengths[side] * u
+    # pyro.deterministic, with a float64 (zero) density: TraceEnum_ELBO contracts every
+    # site's log-probability together and refuses mixed dtypes
+    zero = torch.zeros((), dtype=DTYPE)
+    delta = dist.Delta(g, log_density=zero).mask(False)
+    return pyro.sample("G", delta, obs=g, infer={"_deterministic": True})
 
 
 # --------------------------------------------------------------------------- observables

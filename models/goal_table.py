@@ -370,11 +370,10 @@ class LikelihoodTable:
         a = list(self.axes).index(axis)
         # never interpolate across the barrier, where the movement changes qualitatively:
         # each side from its own grid points (held constant up to the barrier)
-        tm = self.info.get("body", {}).get("theta_min")
-        split = axis == "G" and "theta_min" not in self.axes and tm is not None
+        tm = self.barrier if axis == "G" else None
 
         def interp(row: np.ndarray) -> np.ndarray:
-            if not split:
+            if tm is None:
                 return np.interp(fine, g, row)
             out = np.empty(len(fine))
             below, fine_below = g < tm - 1e-9, fine < tm - 1e-9
@@ -401,8 +400,29 @@ class LikelihoodTable:
             axes, conc, ll, self.observation_counts, self.tempering, dict(self.info), kin
         )
 
+    @property
+    def barrier(self) -> float | None:
+        """The G at which the movement changes qualitatively, or ``None``.
+
+        ``info["barrier"]`` (the imitator's theta_min, or a body's feasibility boundary) when
+        it lies strictly inside the G grid and theta_min is not a latent axis; tables made
+        before it was recorded fall back to ``info["body"]["theta_min"]``.
+        """
+        if "theta_min" in self.axes:
+            return None
+        b = self.info.get("barrier", self.info.get("body", {}).get("theta_min"))
+        g = self.axes["G"]
+        if b is None or not g[0] < float(b) <= g[-1] or not np.isfinite(float(b)):
+            return None
+        return float(b)
+
     def interpolate(self, values: Mapping[str, torch.Tensor]) -> torch.Tensor:
         """Multilinear interpolation of the concentrations at continuous parameter values.
+
+        Never across the barrier (:attr:`barrier`): a G below it is interpolated from the
+        grid points below it only, a G at or above it from those at or above it (each side
+        held constant from its last grid point up to the barrier), as :meth:`refine` does;
+        the hitting and the non-hitting chains are never blended.
 
         Args:
             values: ``name -> tensor`` for every axis, all of one shape ``S`` (a scalar or
@@ -410,9 +430,19 @@ class LikelihoodTable:
                 outside an axis' grid are clamped to its end points.
 
         Returns:
-            ``(*S, M, M)`` concentrations, differentiable in the values.
+            ``(*S, M, M)`` concentrations, differentiable in the values within each side.
         """
-        return multilinear(self.concentration, self.axes, values)
+        b = self.barrier
+        if b is None:
+            return multilinear(self.concentration, self.axes, values)
+        g = self.axes["G"]
+        below = g < b - 1e-9
+        parts = []
+        for side in (below, ~below):
+            axes = dict(self.axes) | {"G": g[side]}
+            parts.append(multilinear(self.concentration[side], axes, values))
+        is_below = torch.as_tensor(values["G"], dtype=DTYPE) < b - 1e-9
+        return torch.where(is_below[..., None, None], parts[0], parts[1])
 
 
 def build_likelihood_table(
@@ -536,6 +566,7 @@ def build_likelihood_table(
         "body": {k: float(getattr(body, k)) for k in _BODY_KEYS},
         "demo_body": {k: float(getattr(demonstration.body, k)) for k in _BODY_KEYS},
         "method": _recorded_method(likelihood, method),
+        "barrier": None if "theta_min" in axes else float(body.theta_min),
     }
     return assemble_table(
         axes,

@@ -231,12 +231,32 @@ def _latent_sites(model: Callable, args, kwargs) -> list[str]:
     ]
 
 
+def _site_kinds(model: Callable, args, kwargs) -> tuple[list[str], list[str], dict[str, int]]:
+    """``(deterministic, discrete, sizes)``: the model's ``pyro.deterministic`` sites (kept
+    as values of the posterior, e.g. a goal computed from a side and an offset) and its
+    discrete latent sites with their support sizes."""
+    with poutine.block():
+        tr = poutine.trace(model).get_trace(*args, **kwargs)
+    det, disc, sizes = [], [], {}
+    for name, site in tr.nodes.items():
+        if site["type"] != "sample" or site_is_subsample(site):
+            continue
+        if site["infer"].get("_deterministic"):
+            det.append(name)
+        elif not site["is_observed"] and site["fn"].has_enumerate_support:
+            disc.append(name)
+            sizes[name] = int(site["fn"].enumerate_support(expand=False).numel())
+    return det, disc, sizes
+
+
 def _pointwise(tr, n: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """``(n, n_obs)`` per-observation log-likelihood of a trace vectorised over ``n`` draws,
     and the same per observed site (``name -> (n, n_obs)``)."""
     per_site = {}
     for name, site in tr.nodes.items():
         if site["type"] != "sample" or site_is_subsample(site) or not site["is_observed"]:
+            continue
+        if site["infer"].get("_deterministic"):
             continue
         if _in_obs_plate(site):
             per_site[name] = site["log_prob"].detach().to(torch.float64).reshape(n, -1).numpy()
@@ -261,7 +281,10 @@ def _conditioned_trace(model: Callable, draws: dict, n: int, nest: int, args, kw
 def _prior_draws(model: Callable, n: int, seed: int, latents: list[str], args, kwargs):
     pyro.set_rng_seed(seed)
     draws = Predictive(model, num_samples=n, return_sites=latents, parallel=True)(*args, **kwargs)
-    return {k: draws[k].detach().reshape(n).numpy().astype(np.float64) for k in latents}
+    return {
+        k: draws[k].detach().expand(n, *draws[k].shape[1:]).reshape(n).numpy().astype(np.float64)
+        for k in latents
+    }
 
 
 def importance_posterior(
@@ -300,9 +323,10 @@ def importance_posterior(
         model, proposal, *args, num_samples=num_samples, max_plate_nesting=nest, **kwargs
     )
     logw = logw.detach().to(torch.float64).reshape(num_samples).numpy()
+    det, _, _ = _site_kinds(model, args, kwargs)
     values = {
         k: model_tr.nodes[k]["value"].detach().reshape(num_samples).numpy().astype(np.float64)
-        for k in latents
+        for k in latents + det
     }
     log_z = float(np.logaddexp.reduce(logw) - np.log(num_samples))
     w = np.exp(logw - logw.max())
@@ -339,13 +363,22 @@ def svi_posterior(
     seed: int = 0,
     target: str | None = None,
     progress: bool = False,
+    narrow_ratio: float = 0.8,
     **kwargs: Any,
 ) -> GoalPosterior:
-    """SVI with an ``AutoNormal`` guide; gradients by reparameterisation (``Trace_ELBO``).
+    """SVI with an ``AutoNormal`` guide on the continuous latents; discrete ones enumerated.
 
-    Valid only for a likelihood differentiable in the latents (e.g. the goal models'
-    interpolated table). The fit runs in a parameter-store scope of its own, so the
-    user's global Pyro parameters are neither used nor cleared.
+    Continuous latents: reparameterised gradients (valid only for a likelihood
+    differentiable in them, e.g. the goal models' interpolated table within a side). A
+    model with one discrete latent site (e.g. the side of a barrier, ``infer={"enumerate":
+    "parallel"}``) is fitted with ``TraceEnum_ELBO``, which sums that site out exactly; each
+    guide draw then gets its discrete value from its exact conditional ``p(k | z, y)``. The
+    fit runs in a parameter-store scope of its own, so the user's global Pyro parameters
+    are neither used nor cleared.
+
+    Check: the guide draws are reweighted by ``p(y, z) / q(z)`` (importance with the guide
+    as proposal); when the guide's sd of the target is below ``narrow_ratio`` times the
+    reweighted sd, a ``UserWarning`` says the intervals are too narrow.
 
     Args:
         model: A Pyro model with an observation plate.
@@ -357,42 +390,107 @@ def svi_posterior(
         seed: Seed of the fit and of the draws (prior draws use ``seed + 1``).
         target: The main latent (default: the model's first latent site).
         progress: Show a tqdm progress bar over the steps.
+        narrow_ratio: Threshold of the width check (in (0, 1]).
 
     Returns:
         ``num_samples`` guide draws with equal weights; ``log_evidence`` is the ELBO
-        averaged over the last (up to) 50 steps.
+        averaged over the last (up to) 50 steps; ``settings["elbo_trace"]`` the ``(num_steps,)``
+        ELBO of every step, ``settings["sd_ratio"]`` guide sd / reweighted sd of the target
+        and ``settings["reweighted_ess"]`` the reweighting's effective sample size.
 
     Raises:
-        ValueError: for ``num_steps``, ``num_particles`` or ``num_samples`` below 1.
+        ValueError: for ``num_steps``, ``num_particles`` or ``num_samples`` below 1, or a
+            model with more than one discrete latent site.
     """
+    import warnings
+
     num_steps = check_int("num_steps", num_steps, min=1, caller="svi_posterior")
     num_particles = check_int("num_particles", num_particles, min=1, caller="svi_posterior")
     num_samples = check_int("num_samples", num_samples, min=1, caller="svi_posterior")
     lr = check_real("lr", lr, min=0.0, closed="neither", caller="svi_posterior")
     nest = _max_plate_nesting(model, args, kwargs)
     latents = _latent_sites(model, args, kwargs)
+    det, discrete, sizes = _site_kinds(model, args, kwargs)
+    if len(discrete) > 1:
+        raise ValueError(
+            f"svi_posterior enumerates one discrete latent site, got {discrete}; "
+            "use engine='grid' or 'importance'"
+        )
 
     def bound_model():
         return model(*args, **kwargs)
 
+    elbo_cls = TraceEnum_ELBO if discrete else Trace_ELBO
     with pyro.get_param_store().scope():
         pyro.set_rng_seed(seed)
-        guide = AutoNormal(bound_model, init_scale=0.3)
+        guide = AutoNormal(poutine.block(bound_model, hide=discrete), init_scale=0.3)
         svi = SVI(
-            bound_model,
+            config_enumerate(bound_model, "parallel") if discrete else bound_model,
             guide,
             pyro.optim.ClippedAdam({"lr": lr, "lrd": 0.995}),
-            Trace_ELBO(
-                num_particles=num_particles, vectorize_particles=True, max_plate_nesting=nest
-            ),
+            elbo_cls(num_particles=num_particles, vectorize_particles=True, max_plate_nesting=nest),
         )
         losses = [
             float(svi.step()) for _ in tqdm(range(num_steps), desc="SVI", disable=not progress)
         ]
         with torch.no_grad(), pyro.plate("_particles", num_samples, dim=-(nest + 1)):
-            draws = {k: v.detach() for k, v in guide().items()}
+            gtr = poutine.trace(guide).get_trace()
+        draws = {
+            name: site["value"].detach()
+            for name, site in gtr.nodes.items()
+            if site["type"] == "sample" and not site_is_subsample(site) and name in latents
+        }
+        gtr.compute_log_prob()
+        # log q(z): every guide site, the auxiliary unconstrained draws included
+        log_q = sum(
+            site["log_prob"].detach().to(torch.float64).reshape(num_samples, -1).sum(-1)
+            for site in gtr.nodes.values()
+            if site["type"] == "sample" and not site_is_subsample(site)
+        ).numpy()
+    log_joint = {}
+    for k in range(sizes[discrete[0]]) if discrete else [None]:
+        given = dict(draws)
+        if k is not None:
+            given[discrete[0]] = torch.full((num_samples,), k, dtype=torch.long)
+        trk = _conditioned_trace(model, given, num_samples, nest, args, kwargs)
+        log_joint[k] = sum(
+            site["log_prob"].detach().to(torch.float64).reshape(num_samples, -1).sum(-1)
+            for site in trk.nodes.values()
+            if site["type"] == "sample" and not site_is_subsample(site)
+        ).numpy()
+    if discrete:
+        table = np.stack([log_joint[k] for k in sorted(log_joint)], -1)  # (S, K)
+        marg = np.logaddexp.reduce(table, -1)
+        probs = np.exp(table - marg[:, None])
+        u = np.random.default_rng(seed).random(num_samples)[:, None]
+        pick = (u > np.cumsum(probs, -1)).sum(-1).clip(0, table.shape[-1] - 1)
+        draws[discrete[0]] = torch.as_tensor(pick, dtype=torch.long)
+    else:
+        marg = log_joint[None]
     tr = _conditioned_trace(model, draws, num_samples, nest, args, kwargs)
-    values = {k: draws[k].reshape(num_samples).numpy().astype(np.float64) for k in latents}
+    values = {
+        k: (draws[k] if k in draws else tr.nodes[k]["value"].detach())
+        .reshape(num_samples)
+        .numpy()
+        .astype(np.float64)
+        for k in latents + det
+    }
+    logw = marg - log_q
+    rw = np.exp(logw - logw.max())
+    rw = rw / rw.sum()
+    name = target if target in values else (det[0] if det else latents[0])
+    x = values[name]
+    sd_guide = float(np.std(x))
+    sd_rw = float(np.sqrt(np.sum(rw * (x - np.sum(rw * x)) ** 2)))
+    ratio = sd_guide / sd_rw if sd_rw > 0 else float("inf")
+    if ratio < narrow_ratio:
+        warnings.warn(
+            f"SVI's posterior sd of {name} ({sd_guide:.3g}) is {ratio:.2f} of the importance "
+            f"estimate with the guide as proposal ({sd_rw:.3g}): its intervals are too narrow; "
+            "use engine='importance' or 'grid'",
+            UserWarning,
+            stacklevel=2,
+        )
     w = np.full(num_samples, 1.0 / num_samples)
     return _draws_posterior(
         model,
@@ -410,6 +508,11 @@ def svi_posterior(
             "num_steps": num_steps,
             "lr": lr,
             "guide": "AutoNormal",
-            "estimator": "reparameterised Trace_ELBO",
+            "estimator": "TraceEnum_ELBO (discrete latent summed out)"
+            if discrete
+            else "reparameterised Trace_ELBO",
+            "elbo_trace": -np.asarray(losses, dtype=np.float64),
+            "sd_ratio": float(ratio),
+            "reweighted_ess": float(1.0 / np.sum(rw**2)),
         },
     )

@@ -484,3 +484,41 @@ def test_predictive_draws_come_from_the_joint_and_flag_a_wrong_barrier(failed, f
     )  # fmt: skip
     (lo, hi), seen = central_99(infer_goal(demo, table=wrong))
     assert not lo <= seen <= hi, (lo, seen, hi)
+
+
+def test_interpolation_never_blends_the_two_sides(failed):
+    """Just below theta_min the chain is the last grid point's below it, at and above it the
+    first grid point's at or above it (no hitting/non-hitting blend), for every engine."""
+    _, tab = failed
+    g = tab.axes["G"]
+    below, above = np.flatnonzero(g < TM)[-1], np.flatnonzero(g >= TM)[0]
+    at = torch.tensor([TM - 1e-6, TM, TM + 1e-6], dtype=torch.float64)
+    conc = tab.interpolate({"G": at}).numpy()
+    np.testing.assert_allclose(conc[0], tab.concentration[below], rtol=1e-12)
+    np.testing.assert_allclose(conc[2], conc[1], rtol=1e-4)
+    assert np.abs(conc[1] - tab.concentration[below]).max() > 1.0  # the sides differ
+    assert tab.barrier == pytest.approx(TM)
+    np.testing.assert_allclose(conc[1], tab.concentration[above], rtol=0.2)  # interpolated
+
+
+def test_svi_records_its_elbo_and_warns_when_too_narrow():
+    """A heavy-tailed posterior (one Cauchy observation, G ~ Normal(0, 10)) after one SVI
+    step (guide sd ~0.3; measured ratio 0.50) is flagged; a conjugate normal one after 100
+    steps is not (ratio 1.00; seed 0, 1000 guide draws)."""
+    import warnings
+
+    from goalbayes.inference import OBS_PLATE, svi_posterior
+
+    def model(kind):
+        g = pyro.sample("G", dist.Normal(0.0, 10.0))
+        with pyro.plate(OBS_PLATE, 1):
+            fn = dist.Cauchy(g, 1.0) if kind == "cauchy" else dist.Normal(g, 1.0)
+            pyro.sample("y", fn, obs=torch.zeros(1))
+
+    with pytest.warns(UserWarning, match="too narrow"):
+        post = svi_posterior(model, "cauchy", num_steps=1, seed=0, num_samples=1000)
+    assert post.settings["elbo_trace"].shape == (1,) and post.settings["sd_ratio"] < 0.8
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        post = svi_posterior(model, "normal", num_steps=100, seed=0, num_samples=1000)
+    assert post.settings["elbo_trace"].shape == (100,) and post.settings["sd_ratio"] > 0.8
