@@ -363,21 +363,14 @@ def test_kinematic_and_composite_models(failed):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "known, measured: at the shared configuration (K 20) importance sampling disagrees "
-        "with the refined grid on goal-achieved seed 0 (P 0.861 vs 0.104; 0.835 with 20000 "
-        "particles, ESS 928): the continuous model interpolates the table across the "
-        "barrier, LikelihoodTable.refine does not (notes/inference_report.md)"
-    ),
-)
 def test_target_experiment_over_ten_seeds(tmp_path):
     """The goal_targets experiment at its defaults (10 held-out seeds; minutes on 2 cores).
 
     Goal-failed seeds reach P(G < theta_min) >= 0.95 on at least 9 of 10 and the sampling
     engines agree with the refined grid within 0.1 in P (the held-out numbers are in
-    notes/inference_report.md).
+    notes/inference_report.md). Its former strict xfail (importance 0.861 vs refined grid
+    0.104 on goal-achieved seed 0, the continuous model blending the two sides of the
+    barrier) is gone: with the split interpolation that case gives 0.107 vs 0.106.
     """
     from goalbayes.experiments import goal_targets
     from goalbayes.workflow import RunDir
