@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pyro
 import torch
+from pyro import poutine
 from pyro.infer import Predictive
 
 from goalbayes._validation import check_int
@@ -342,8 +343,11 @@ def _program_predictive(program: Callable[..., Any], demonstration: Any, kwargs:
         out = None
         for parallel in (True, False):  # vectorised if the program broadcasts, else a loop
             pyro.set_rng_seed(seed)
-            pred = Predictive(
-                program, posterior_samples=samples, return_sites=list(observed), parallel=parallel
+            pred = Predictive(  # unconditioned: every observation simulated, none copied
+                pyro.poutine.uncondition(program),
+                posterior_samples=samples,
+                return_sites=list(observed),
+                parallel=parallel,
             )
             try:
                 out = pred(demonstration, **kwargs)
@@ -415,7 +419,12 @@ def _pendulum_predictive(demo: Trajectory, table: LikelihoodTable, body: Pendulu
 
 
 def _predicted_counts(table: LikelihoodTable, draws: Mapping[str, np.ndarray], seed: int):
-    """``(n, n_obs, M, M)`` transition counts drawn from the grid model at latent draws."""
+    """``(n, n_obs, M, M)`` transition counts drawn from the grid model at latent draws.
+
+    The model runs unconditioned (``poutine.uncondition``): every swing is simulated, from
+    one chain drawn per latent draw (:class:`~goalbayes.models.transition_rows
+    .SharedChainSwings`), never returned as the observed value.
+    """
     axes = table.axes
     n = len(next(iter(draws.values())))
     idx = {
@@ -424,7 +433,10 @@ def _predicted_counts(table: LikelihoodTable, draws: Mapping[str, np.ndarray], s
     probs = {k: torch.ones(len(g), dtype=DTYPE) / len(g) for k, g in axes.items()}
     pyro.set_rng_seed(seed)
     pred = Predictive(
-        goal_model_grid, posterior_samples=idx, return_sites=[TRANSITIONS], parallel=True
+        poutine.uncondition(goal_model_grid),
+        posterior_samples=idx,
+        return_sites=[TRANSITIONS],
+        parallel=True,
     )
     m = table.observation_counts.shape[-1]
     return pred(table, probs)[TRANSITIONS].reshape(n, table.n_obs, m, m).numpy()

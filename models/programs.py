@@ -32,6 +32,7 @@ from pyro.ops.indexing import Vindex
 
 from goalbayes.models.goal_table import LikelihoodTable, grid_sites, observe_transitions
 from goalbayes.models.kinematic import observe_turning_points
+from goalbayes.models.priors import support_bounds
 
 __all__ = [
     "composite_model",
@@ -40,6 +41,7 @@ __all__ = [
     "goal_model_grid",
     "kinematic_model",
     "kinematic_model_grid",
+    "sided_goal",
 ]
 
 DTYPE = torch.float64
@@ -70,8 +72,53 @@ def goal_model_grid(table: LikelihoodTable, priors: Mapping[str, torch.Tensor]) 
 
 
 def goal_model(table: LikelihoodTable, priors: Mapping[str, dist.Distribution]) -> None:
-    """Continuous DoF model: the same observed site, its concentrations interpolated."""
-    observe_transitions(table, table.interpolate(_latents(table, priors)))
+    """Continuous DoF model: the same observed site, its concentrations interpolated.
+
+    The interpolation stays within the side of the barrier
+    (:meth:`~goalbayes.models.goal_table.LikelihoodTable.interpolate`). With a fixed barrier
+    inside a uniform prior of G, G is :func:`sided_goal`'s: the side an enumerated discrete
+    latent, the distance from the barrier a continuous one, so that no engine moves G
+    across the barrier by a gradient or blends the two sides.
+    """
+    values = {}
+    for name in table.axes:
+        if name == "G":
+            values[name] = sided_goal(priors[name], table.barrier)
+        else:
+            values[name] = pyro.sample(name, priors[name])
+    observe_transitions(table, table.interpolate(values))
+
+
+def sided_goal(prior: dist.Distribution, barrier: float | None) -> torch.Tensor:
+    """The goal G of a uniform prior as a side of the barrier and a distance from it.
+
+    ``side ~ Categorical(lengths / (hi - lo))`` (site ``"side"``, enumerated: 0 below the
+    barrier, 1 at or above it), ``u ~ Uniform(0, 1)`` (site ``"G_offset"``) and
+    ``G = barrier -/+ u * length(side)`` (``pyro.deterministic("G")``): the same uniform
+    prior on ``[lo, hi]``, parametrised so that ``u`` near 0 is near the barrier on both
+    sides (a one-Gaussian guide of ``u`` then serves both sides). Any other prior, or no
+    barrier inside its support: the plain site ``pyro.sample("G", prior)``.
+
+    Returns:
+        The goal (shape of the enumerated side broadcast with ``u``).
+    """
+    if barrier is None or not isinstance(prior, dist.Uniform):
+        return pyro.sample("G", prior)
+    lo, hi = (float(x) for x in support_bounds(prior))
+    if not lo < barrier < hi:
+        return pyro.sample("G", prior)
+    lengths = torch.tensor([barrier - lo, hi - barrier], dtype=DTYPE)
+    side = pyro.sample(
+        "side", dist.Categorical(probs=lengths / (hi - lo)), infer={"enumerate": "parallel"}
+    )
+    u = pyro.sample("G_offset", dist.Uniform(torch.zeros((), dtype=DTYPE), 1.0))
+    sign = torch.tensor([-1.0, 1.0], dtype=DTYPE)[side]
+    g = barrier + sign * lengths[side] * u
+    # pyro.deterministic, with a float64 (zero) density: TraceEnum_ELBO contracts every
+    # site's log-probability together and refuses mixed dtypes
+    zero = torch.zeros((), dtype=DTYPE)
+    delta = dist.Delta(g, log_density=zero).mask(False)
+    return pyro.sample("G", delta, obs=g, infer={"_deterministic": True})
 
 
 # --------------------------------------------------------------------------- kinematic
