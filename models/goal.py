@@ -74,6 +74,7 @@ from goalbayes.sim import (
     wrap_angle,
 )
 from goalbayes.sim import energy as pendulum_energy
+from goalbayes.sim.sensor import recording_check, resolve_sensor, warn_if_cannot_tell
 
 __all__ = [
     "DEFAULT_GOAL_MAX",
@@ -224,6 +225,7 @@ def infer_goal(
     svi_steps: int = 600,
     trial: int | None = None,
     refine: int | None = None,
+    sensor: Any = "estimate",
     **table_kwargs: Any,
 ) -> GoalPosterior:
     """Posterior over the goal G (and latent body axes) behind a demonstration.
@@ -274,6 +276,14 @@ def infer_goal(
             (a swing's turning point locates G to a few mrad, so on the 0.05-rad grid an
             off-grid goal collapsed onto its nearest grid point, its 90 % interval one
             point wide) and 1 for ``"dof"``.
+        sensor: The demonstration's sensor, through which the candidates are observed
+            (:mod:`goalbayes.sim.sensor`): ``"estimate"`` (the default: estimated from the
+            demonstration, :func:`~goalbayes.sim.sensor.estimate_sensor`), ``None`` (the
+            identity) or a :class:`~goalbayes.sim.sensor.Sensor`. Pendulum DoF-family
+            models only (ignored with ``table``, which was built with its own; a body of
+            another kind takes ``"estimate"``/``None``, both the identity). Recorded in
+            ``posterior.settings["sensor"]``; a recording whose sides the sensor leaves
+            indistinguishable warns (:class:`~goalbayes.sim.sensor.SensorWarning`).
         **table_kwargs: Passed to :func:`build_likelihood_table` (num_trials,
             embedding_lags, duration, tempering, ...).
 
@@ -292,6 +302,8 @@ def infer_goal(
     num_samples = check_int("num_samples", num_samples, min=1, caller="infer_goal")
     svi_steps = check_int("svi_steps", svi_steps, min=1, caller="infer_goal")
     if body is not None and not isinstance(body, Pendulum):
+        if sensor not in (None, "estimate"):
+            raise ValueError("sensor= applies to a pendulum's angle; use sensor=None here")
         return _infer_body_goal(
             demonstration, body, model, prior, engine, grid, num_samples, svi_steps, seed,
             table, trial, refine, table_kwargs,
@@ -332,9 +344,11 @@ def infer_goal(
         if k not in axes:
             raise ValueError(f"a prior of {k} needs a grid for {k} (grid={{'{k}': ...}})")
     if table is None:
+        seen, record = resolve_sensor(sensor, demonstration)
         table = build_likelihood_table(
-            demonstration, body=body, axes=axes, seed=seed, **table_kwargs
+            demonstration, body=body, axes=axes, seed=seed, sensor=seen, **table_kwargs
         )
+        table.info["sensor"] = record
     if refine is None:
         refine = 1 if model == "dof" or engine != "grid" else KINEMATIC_REFINE
     refine = check_int("refine", refine, min=1, caller="infer_goal")
@@ -378,6 +392,12 @@ def infer_goal(
     )
     tm = float(imitator.theta_min)
     post.infeasible = lambda v: np.asarray(v["G"]) < np.asarray(v.get("theta_min", tm)) - 1e-9
+    if list(table.axes) == ["G"]:  # can this recording tell the sides apart? (sensor.py)
+        check = recording_check(
+            table.concentration, table.axes["G"], tm, table.observation_counts, seed=seed
+        )
+        post.settings["recording_check"] = check
+        warn_if_cannot_tell(post.prob_infeasible(), check, table.info.get("sensor"))
     counts = table.observation_counts
     post.observed = {
         OBSERVATION_SITE: counts,

@@ -57,6 +57,7 @@ from goalbayes.models.interpolation import multilinear
 from goalbayes.models.kinematic import KinematicTable, kinematic_table
 from goalbayes.models.transition_rows import TransitionRows
 from goalbayes.sim import Pendulum, Trajectory, one_trial
+from goalbayes.sim.sensor import Sensor
 from goalbayes.symbols.likelihood import DoFLikelihood, simulate_candidates
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.symbols.transitions import conditional_probabilities, transition_counts
@@ -420,6 +421,7 @@ def build_likelihood_table(
     seed: int = 0,
     backend: str = "numba",
     goal_bandwidth: float = 0.2,
+    sensor: Sensor | None = None,
 ) -> LikelihoodTable:
     """Simulate candidates on a grid (common random numbers) and build the swing likelihood.
 
@@ -449,6 +451,11 @@ def build_likelihood_table(
             default 0.2 was chosen on demonstration seeds 1000-1004 (pi/6, both kinds) as the
             smallest of 0, 0.05, 0.1, 0.2 whose median total variation between two candidate
             seeds was below 0.05 (0.69, 0.22, 0.084, 0.036).
+        sensor: The demonstration's sensor (:class:`~goalbayes.sim.sensor.Sensor`, at its
+            interval); the candidates are simulated at the body's integration step and
+            observed through it, so both sides of the likelihood see the same kind of
+            data. ``None``: the identity at the demonstration's interval (at 0.01 s the
+            candidates are exactly those simulated). Recorded in ``info["sensor"]``.
 
     Returns:
         The table, ``log_lik`` of shape ``(*grid, n_swings)``.
@@ -487,6 +494,7 @@ def build_likelihood_table(
         k: (torch.tensor(flat[k], dtype=DTYPE) if k in flat else getattr(body, k))
         for k in BODY_AXES
     }
+    sensor = (Sensor() if sensor is None else sensor).at(demonstration.dt)
     cand = simulate_candidates(
         body.replace(**params),
         flat["G"],
@@ -494,10 +502,11 @@ def build_likelihood_table(
         seed=seed,
         duration=duration,
         transient=transient,
-        dt=demonstration.dt,
+        dt=sensor.integration_step(),
         common_random_numbers=True,
         backend=backend,
     )
+    cand = sensor.observe(cand, seed=seed)  # what the demonstration's sensor would record
     shape = tuple(len(v) for v in axes.values())
     counts = likelihood.counts(cand)  # (B, trials, M, M)
     m = likelihood.n_symbols
@@ -520,6 +529,7 @@ def build_likelihood_table(
         "candidate_seed": int(seed),
         "method": _recorded_method(likelihood, method),
         "goal_bandwidth": float(goal_bandwidth),
+        "sensor": sensor.to_dict(),
         "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over swings)",
         "variance_inflation": inflation.reshape(shape),
         "implied_tempering": implied_tempering(conc, obs),
