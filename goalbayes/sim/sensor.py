@@ -297,8 +297,8 @@ class SensorEstimate:
             body's own is not distinguishable from zero).
         raw_noise_sd: The noise estimate before that test (rad; may be 0 when the
             residual is below the body's own).
-        noise_se: Standard error of ``raw_noise_sd**2`` (rad^2) from the spread over
-            :data:`_BLOCKS` blocks of the recording.
+        noise_se: Standard error of ``raw_noise_sd**2`` (rad^2): the spread over
+            :data:`_BLOCKS` blocks of the recording and the body share's variability.
         body_share: Fraction of the difference variance the body's own dynamics explain.
     """
 
@@ -371,18 +371,21 @@ def body_difference_var(
     noise_std: float,
     interval: float,
     order: int = DIFFERENCE_ORDER,
-) -> float:
-    """Robust variance of the ``order``-th differences of the body's own clean movement.
+) -> tuple[float, float]:
+    """Variance of the ``order``-th differences of the body's own clean movement.
 
     Calibrated against the clean simulator: the body (its torque noise included, no
     sensor) simulated at :data:`BODY_STEP` (or ``interval`` when finer), observed by the
     identity sensor every ``interval`` s, at the two goals of the paper's demonstrations
-    (0 and ``theta_min``; 0 and 0.5 rad without a bound), 4 actions of 60 s each (10 s
-    dropped), fixed seed 4023 (a tuning seed): the body's share of the recording's
+    (0 and ``theta_min``; 0 and 0.5 rad without a bound), 4 actions each of 60 s (10 s
+    dropped), fixed seed 4023 (a tuning seed): the body's share of a recording's
     high-frequency residual, which is not sensor noise.
 
     Returns:
-        The robust variance (rad^2) pooled over the calibration actions.
+        ``(mean, sd)`` over the 8 calibration actions of their trimmed variance
+        (:func:`_robust_var`, rad^2): the body's share and how much it varies from one
+        movement to another (large at 20 Hz, where the smooth movement's own fourth
+        differences and the barrier's clamps are no longer negligible).
     """
     body = Pendulum(
         mass=mass, length=length, gravity=gravity, theta_min=theta_min, noise_std=noise_std
@@ -392,15 +395,15 @@ def body_difference_var(
     traj = simulate(
         body,
         EnergyController(goals),
-        duration=60.0,
+        duration=70.0,
         dt=sensor.integration_step(),
-        num_trials=2,
+        num_trials=4,
         seed=4023,
         backend="numba",
     ).drop(10.0)
     obs = sensor.observe(traj, seed=0).theta.numpy()
-    d = np.diff(obs, n=order, axis=-1).ravel()
-    return _robust_var(d)
+    per = np.array([_robust_var(np.diff(x, n=order)) for x in obs.reshape(-1, obs.shape[-1])])
+    return float(per.mean()), float(per.std(ddof=1))
 
 
 def estimate_sensor(demonstration: Trajectory, *, body: Pendulum | None = None) -> SensorEstimate:
@@ -417,9 +420,10 @@ def estimate_sensor(demonstration: Trajectory, *, body: Pendulum | None = None) 
 
         sigma^2 = (V - V_body) / C(2k, k) - q^2 / 12,
 
-    ``V`` the robust (MAD-based) variance of the recording's differences. Its standard
-    error comes from the spread of the same estimate over 8 blocks of the recording; an
-    estimate below twice that error is not distinguishable from zero and gives
+    ``V`` the trimmed variance (:func:`_robust_var`) of the recording's differences. Its
+    standard error combines the spread of the same estimate over 8 blocks of the recording
+    with how much ``V_body`` varies between calibration movements; an estimate below twice
+    that error is not distinguishable from zero and gives
     ``noise_sd = 0`` (clean data stay clean: the identity sensor). The test against known
     truth is in tests/unit/sim/test_sensor.py.
 
@@ -435,7 +439,7 @@ def estimate_sensor(demonstration: Trajectory, *, body: Pendulum | None = None) 
     dt = float(demonstration.dt)
     q = quantisation_step(theta)
     k = DIFFERENCE_ORDER
-    v_body = body_difference_var(
+    v_body, v_body_sd = body_difference_var(
         float(body.mass),
         float(body.length),
         float(body.gravity),
@@ -452,6 +456,7 @@ def estimate_sensor(demonstration: Trajectory, *, body: Pendulum | None = None) 
     blocks = [b for b in np.array_split(theta, _BLOCKS) if b.size > 4 * k]
     per_block = np.array([sigma2(b) for b in blocks])
     se = float(per_block.std(ddof=1) / math.sqrt(len(per_block))) if len(per_block) > 1 else 0.0
+    se = math.sqrt(se**2 + (v_body_sd / gain) ** 2)  # + the body share's own variability
     raw = math.sqrt(max(est, 0.0))
     noise = raw if est > 2.0 * se else 0.0
     v_all = _robust_var(np.diff(theta, n=k))

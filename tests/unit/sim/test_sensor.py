@@ -1,0 +1,205 @@
+"""The sensor observation model (issue 23): observation, estimation, the recording check."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+import torch
+
+from goalbayes.sim import EnergyController, Pendulum, simulate
+from goalbayes.sim.sensor import (
+    BODY_STEP,
+    Sensor,
+    SensorWarning,
+    bits_to_step,
+    estimate_sensor,
+    quantisation_step,
+    recording_check,
+    resolve_sensor,
+    warn_if_cannot_tell,
+)
+
+TM = math.pi / 8
+
+
+@pytest.fixture(scope="module")
+def movement():
+    """60 s of the default body (G = 0) at the body's step, 10 s dropped (tuning seed 4001)."""
+    return simulate(
+        Pendulum(theta_min=TM), EnergyController(0.0), duration=70.0, dt=BODY_STEP,
+        num_trials=1, seed=4001, backend="numba",
+    ).drop(10.0)  # fmt: skip
+
+
+# --------------------------------------------------------------------------- the Sensor
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"interval": 0.0},
+        {"interval": -0.01},
+        {"interval": float("nan")},
+        {"noise_sd": -1e-3},
+        {"noise_sd": float("inf")},
+        {"quantisation": "12 bit"},
+        {"noise_sd": True},
+    ],
+)
+def test_sensor_refuses_bad_values(kwargs):
+    with pytest.raises(ValueError, match="Sensor"):
+        Sensor(**kwargs)
+
+
+def test_bits_to_step_and_bad_bits():
+    assert bits_to_step(12) == pytest.approx(2 * math.pi / 4096)
+    with pytest.raises(ValueError, match="bits"):
+        bits_to_step(0)
+
+
+def test_identity_returns_the_trajectory_itself(movement):
+    assert Sensor().is_identity
+    assert Sensor().observe(movement, seed=0) is movement
+    assert Sensor(BODY_STEP).observe(movement, seed=0) is movement
+
+
+def test_a_sensor_at_another_interval_is_refused():
+    with pytest.raises(ValueError, match="demonstration every 0.01 s"):
+        Sensor(0.02).at(0.01)
+    assert Sensor().at(0.02).interval == 0.02
+
+
+def test_observing_is_point_sampling_then_noise_then_rounding(movement):
+    clean = Sensor(0.02).observe(movement, seed=0)
+    # decimation: every second simulated sample, exactly (no averaging, no interpolation)
+    assert torch.equal(clean.theta, movement.theta[..., ::2])
+    assert clean.dt == 0.02 and clean.num_steps == (movement.num_steps + 1) // 2
+    noisy = Sensor(0.02, noise_sd=2e-3).observe(movement, seed=5)
+    err = (noisy.theta - clean.theta).numpy().ravel()
+    # 2500 draws: the sd is within 5 % (about 3.5 standard errors) of 2 mrad
+    assert np.std(err) == pytest.approx(2e-3, rel=0.05)
+    assert abs(np.mean(err)) < 4 * 2e-3 / math.sqrt(err.size)
+    q = bits_to_step(12)
+    rounded = Sensor(0.02, 2e-3, q).observe(movement, seed=5)
+    k = rounded.theta.numpy() / q
+    assert np.abs(k - np.round(k)).max() < 1e-9
+    assert np.abs(rounded.theta - noisy.theta).max() <= q / 2 + 1e-12
+    assert rounded.meta["sensor"] == {"interval": 0.02, "noise_sd": 2e-3, "quantisation": q}
+
+
+def test_noise_is_reproducible_and_common_across_the_grid():
+    body = Pendulum(theta_min=TM)
+    grid = simulate(body, EnergyController(torch.tensor([0.0, 0.5])), duration=3.0,
+                    num_trials=3, seed=2, backend="numba")  # fmt: skip
+    s = Sensor(0.02, noise_sd=1e-3)
+    a, b = s.observe(grid, seed=9), s.observe(grid, seed=9)
+    assert torch.equal(a.theta, b.theta)
+    noise = (a.theta - grid.theta[..., ::2]).numpy()
+    np.testing.assert_allclose(noise[0], noise[1], atol=1e-12)  # common random numbers
+    assert not np.allclose(noise[0, 0], noise[0, 1])  # trials differ
+    # trial j's noise does not depend on how many trials the batch holds
+    two = s.observe(simulate(body, EnergyController(torch.tensor([0.0, 0.5])), duration=3.0,
+                             num_trials=2, seed=2, backend="numba"), seed=9)  # fmt: skip
+    np.testing.assert_allclose(two.theta.numpy(), a.theta.numpy()[:, :2], atol=1e-12)
+    assert not torch.equal(s.observe(grid, seed=10).theta, a.theta)
+
+
+def test_a_non_multiple_interval_reads_a_spline(movement):
+    obs = Sensor(0.025).observe(movement, seed=0)
+    # every 0.05 s the instant is a simulated sample: the spline passes through it
+    np.testing.assert_allclose(obs.theta[0, ::2].numpy(), movement.theta[0, ::5].numpy(),
+                               atol=1e-12)  # fmt: skip
+    with pytest.raises(ValueError, match="cannot observe"):
+        Sensor(0.005).observe(movement, seed=0)
+
+
+def test_integration_step_is_the_bodys():
+    assert Sensor(0.05).integration_step() == BODY_STEP
+    assert Sensor(0.005).integration_step() == 0.005
+
+
+# --------------------------------------------------------------------------- estimation
+def test_quantisation_step_is_read_from_the_value_grid(movement):
+    th = movement.theta.numpy().ravel()
+    for bits in (10, 12, 16):
+        q = bits_to_step(bits)
+        assert quantisation_step(q * np.round(th / q)) == pytest.approx(q, rel=1e-6)
+    assert quantisation_step(th) == 0.0  # floats lie on no grid
+
+
+@pytest.mark.parametrize("interval", [0.01, 0.02])
+@pytest.mark.parametrize("noise", [0.5e-3, 2e-3, 5e-3])
+def test_noise_estimate_within_20_percent(movement, interval, noise):
+    """Known truth: seed 4001 (tuning), 12-bit, 100 and 50 Hz; tolerance the issue's 20 %."""
+    demo = Sensor(interval, noise, bits_to_step(12)).observe(movement, seed=7)
+    est = estimate_sensor(demo)
+    assert est.sensor.noise_sd == pytest.approx(noise, rel=0.2)
+    assert est.sensor.quantisation == pytest.approx(bits_to_step(12), rel=1e-6)
+    assert est.sensor.interval == pytest.approx(interval)
+
+
+@pytest.mark.parametrize("noise", [0.5e-3, 2e-3, 5e-3])
+def test_noise_estimate_at_20_hz_errs_upward(movement, noise):
+    """At 20 Hz the body's own fourth differences are a large, movement-dependent share,
+    and the estimate errs upward (the conservative side: more noise, vaguer answers). Not
+    the 20 % target: the range measured on tuning seeds 4000-4007 (0.88-1.44 times the
+    truth, README "Recorded data"); seed 4001 here."""
+    demo = Sensor(0.05, noise, bits_to_step(12)).observe(movement, seed=7)
+    assert 0.8 * noise <= estimate_sensor(demo).sensor.noise_sd <= 1.5 * noise
+
+
+def test_clean_data_estimate_no_noise(movement):
+    """At 0 noise the estimate is the identity (the residual is the body's own)."""
+    for interval in (0.01, 0.02, 0.05):
+        est = estimate_sensor(Sensor(interval).observe(movement, seed=0))
+        assert est.sensor.is_identity, est
+        assert 0.5 < est.body_share < 2.0
+
+
+def test_resolve_sensor(movement):
+    s, rec = resolve_sensor(None, movement)
+    assert s == Sensor(BODY_STEP) and rec["estimated"] is False
+    s, rec = resolve_sensor({"noise_sd": 1e-3}, movement)
+    assert s.noise_sd == 1e-3 and s.interval == BODY_STEP
+    s, rec = resolve_sensor("estimate", movement)
+    assert rec["estimated"] is True and s.interval == BODY_STEP
+    with pytest.raises(ValueError, match="'estimate', None"):
+        resolve_sensor("guess", movement)
+    with pytest.raises(ValueError, match="'estimate', None"):
+        resolve_sensor(3, movement)
+
+
+# --------------------------------------------------------------------------- the check
+def _conc(separated: bool) -> np.ndarray:
+    """(4 goals, 3 symbols) chains: two per side, the sides' chains distinct or not."""
+    a = np.array([[80.0, 15, 5], [10, 80, 10], [5, 15, 80]])
+    b = np.array([[40.0, 40, 20], [30, 40, 30], [20, 40, 40]])
+    other = b if separated else a
+    return np.stack([a, a, other, other])
+
+
+GOALS = np.array([0.0, 0.2, 0.4, 0.6])
+OBS = np.full((10, 3, 3), 4)
+
+
+def test_the_check_tells_separated_sides_apart():
+    check = recording_check(_conc(True), GOALS, TM, OBS, seed=0)
+    assert check["power_failed"] > 0.9 and check["power_achieved"] > 0.9
+
+
+def test_the_check_fails_when_the_sides_are_the_same():
+    check = recording_check(_conc(False), GOALS, TM, OBS, seed=0)
+    assert check["power"] == 0.0
+    with pytest.warns(SensorWarning, match="longer recording"):
+        msg = warn_if_cannot_tell(0.5, check, {"noise_sd": 5e-3, "quantisation": 0.0})
+    assert "5 mrad" in msg
+    assert issubclass(SensorWarning, UserWarning)
+
+
+def test_no_warning_for_a_confident_answer_the_data_support():
+    check = recording_check(_conc(True), GOALS, TM, OBS, seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SensorWarning)
+        assert warn_if_cannot_tell(0.999, check, {"noise_sd": 0.0}) is None
+    assert recording_check(_conc(True), GOALS, 0.0, OBS, seed=0) == {}  # one side only
