@@ -18,9 +18,11 @@ ConfigError (a ValueError) with a one-line message.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import sys
 import time
+import warnings
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -48,6 +50,10 @@ class Config(GoalEngineConfig):
         imitator_mass: Mass of the imitator's pendulum (> 0).
         imitator_length: Length of the imitator's pendulum (> 0).
         engine: Inference engine: grid, svi or importance.
+        sensor_noise: Sd of the recording's sensor noise (rad, >= 0); None: estimated from
+            the recording (:func:`goalbayes.sim.sensor.estimate_sensor`).
+        quantisation: Step of the recording's value grid (rad, >= 0; 0: none); None:
+            estimated from the recording.
         compare_models: Compare "goal in the infeasible region" with "goal feasible".
     """
 
@@ -73,6 +79,8 @@ class Config(GoalEngineConfig):
     imitator_mass: float = 1.0
     imitator_length: float = 1.0
     engine: str = "grid"
+    sensor_noise: float | None = None
+    quantisation: float | None = None
     compare_models: bool = True
 
     def validate(self) -> None:
@@ -82,6 +90,10 @@ class Config(GoalEngineConfig):
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.observed_trial is not None and self.observed_trial < 0:
             raise ConfigError(f"observed_trial must be >= 0, got {self.observed_trial}")
+        for name in ("sensor_noise", "quantisation"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, (int, float)) and 0 <= v < math.inf):
+                raise ConfigError(f"{name} must be a number >= 0 (rad) or unset, got {v!r}")
         if self.engine not in ("grid", "svi", "importance"):
             raise ConfigError(f"engine must be grid, svi or importance, got {self.engine!r}")
         if self.observed_path is not None:
@@ -118,6 +130,26 @@ def load_demonstration(config: Config):
     return config.demonstration(config.demo_goal, child_seed(config.seed, "demo"))
 
 
+def demonstration_sensor(config: Config, demo) -> tuple[object, dict]:
+    """The sensor that recorded ``demo``: the config's values, the rest estimated."""
+    from goalbayes.sim.sensor import Sensor, estimate_sensor
+
+    if config.sensor_noise is not None and config.quantisation is not None:
+        sensor = Sensor(demo.dt, config.sensor_noise, config.quantisation)
+        return sensor, sensor.to_dict() | {"estimated": False}
+    est = estimate_sensor(demo)
+    noise = est.sensor.noise_sd if config.sensor_noise is None else config.sensor_noise
+    quant = est.sensor.quantisation if config.quantisation is None else config.quantisation
+    sensor = Sensor(demo.dt, noise, quant)
+    record = est.to_dict() | sensor.to_dict()
+    record["estimated"] = [
+        k
+        for k, v in (("noise_sd", config.sensor_noise), ("quantisation", config.quantisation))
+        if v is None
+    ]
+    return sensor, record
+
+
 def main(config: Config, run: RunDir) -> dict:
     """Infer the goal posterior; write table, NetCDF and plot; return the summary."""
     import matplotlib
@@ -129,6 +161,7 @@ def main(config: Config, run: RunDir) -> dict:
 
     from goalbayes.diagnostics import compare, to_inference_data
     from goalbayes.models.goal import infer_goal
+    from goalbayes.sim.sensor import SensorWarning
 
     stages: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -136,23 +169,40 @@ def main(config: Config, run: RunDir) -> dict:
     body = demo.body.replace(mass=config.imitator_mass, length=config.imitator_length)
     stages["demonstration"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    sensor, sensor_record = demonstration_sensor(config, demo)
     table = config.likelihood_table(
         demo,
         child_seed(config.seed, "candidates"),
         body=body,
+        sensor=sensor,
     )
+    table.info["sensor"] = sensor_record
     stages["likelihood_table"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    post = infer_goal(
-        demo, engine=config.engine, table=table, num_samples=config.num_samples, seed=config.seed
+    with warnings.catch_warnings(record=True) as caught:  # shown once, in the summary
+        warnings.simplefilter("always", SensorWarning)
+        post = infer_goal(
+            demo, engine=config.engine, table=table, num_samples=config.num_samples,
+            seed=config.seed,
+        )  # fmt: skip
+    sensor_warning = next(
+        (str(w.message) for w in caught if issubclass(w.category, SensorWarning)), None
     )
-    grid_post = post if config.engine == "grid" else infer_goal(demo, table=table)
+
+    def quiet(*args, **kwargs):  # the other posteriors of the same table: warned above
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SensorWarning)
+            return infer_goal(*args, **kwargs)
+
+    grid_post = post if config.engine == "grid" else quiet(demo, table=table)
     stages["inference"] = time.perf_counter() - t0
     tm = config.theta_min
     table_df = post.summary(bounds={"G": tm})
     text = table_df.to_string(float_format=lambda v: f"{v:.4g}")
     header = f"goal posterior ({config.engine} engine, tempering {table.tempering:.4g}):"
-    run.write_text("summary_table.txt", f"{header}\n{text}\n")
+    footer = f"sensor: {sensor.describe()}" + (" (estimated)" if sensor_record["estimated"] else "")
+    footer += f"\nwarning: {sensor_warning}" if sensor_warning else ""
+    run.write_text("summary_table.txt", f"{header}\n{text}\n{footer}\n")
     run.write_text("summary_table.csv", table_df.to_csv())
     t0 = time.perf_counter()
     idata = to_inference_data(post, seed=config.seed)
@@ -171,10 +221,10 @@ def main(config: Config, run: RunDir) -> dict:
     if config.compare_models and np.any(goals < tm) and np.any(goals >= tm):
         below = torch.as_tensor((goals < tm - 1e-9).astype(float))
         models = {
-            "goal_in_infeasible_region": infer_goal(
+            "goal_in_infeasible_region": quiet(
                 demo, table=table, prior=dist.Categorical(below / below.sum())
             ),
-            "goal_feasible": infer_goal(
+            "goal_feasible": quiet(
                 demo, table=table, prior=dist.Categorical((1 - below) / (1 - below).sum())
             ),
         }
@@ -241,9 +291,12 @@ def main(config: Config, run: RunDir) -> dict:
         "grid": goals.tolist(),
         "grid_posterior": probs.tolist(),
         "tempering": table.tempering,
+        "sensor": sensor_record,
+        "sensor_warning": sensor_warning,
+        "recording_check": post.settings.get("recording_check"),
         "implied_tempering": table.info["implied_tempering"],
         "tempering_sensitivity": {
-            f"{tau:g}": infer_goal(demo, table=table.with_tempering(tau)).prob_below(tm - 1e-9)
+            f"{tau:g}": quiet(demo, table=table.with_tempering(tau)).prob_below(tm - 1e-9)
             for tau in (0.05, 0.1, 0.2, 0.5, 1.0)
         },
         "mean_run_length": table.info["mean_run_length"],

@@ -50,6 +50,8 @@ INFER_OPTIONS: dict[str, tuple[str, ...]] = {
     "length": ("observed_length", "demo_length", "length"),
     "dt": ("dt",),
     "trial": ("trial", "observed_trial"),
+    "sensor_noise": ("sensor_noise",),
+    "quantisation": ("quantisation",),
 }
 #: Columns of ``compare``'s table a user reads, in this order.
 COMPARE_COLUMNS = ("elpd_loo", "elpd_diff", "weight", "se", "dse", "warning")
@@ -431,6 +433,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--trial", type=_nonnegative_int, metavar="N", help="which trial of a multi-trial file"
+    )
+    g = p.add_argument_group("the sensor that recorded it (default: estimated from the series)")
+    g.add_argument(
+        "--sensor-noise", type=_nonnegative_float, metavar="X", help="noise sd (rad, e.g. 0.002)"
+    )
+    g.add_argument(
+        "--quantisation",
+        type=_nonnegative_float,
+        metavar="Q",
+        help="value-grid step (rad; 0: none)",
     )
     p.add_argument(
         "--engine", choices=("grid", "svi", "importance"), help="inference engine (default grid)"

@@ -397,7 +397,8 @@ def infer_goal(
             table.concentration, table.axes["G"], tm, table.observation_counts, seed=seed
         )
         post.settings["recording_check"] = check
-        warn_if_cannot_tell(post.prob_infeasible(), check, table.info.get("sensor"))
+        prior_below = float(post.prior_weights[post.infeasible(post.prior_values)].sum())
+        warn_if_cannot_tell(post.prob_infeasible(), check, table.info.get("sensor"), prior_below)
     counts = table.observation_counts
     post.observed = {
         OBSERVATION_SITE: counts,

@@ -586,7 +586,10 @@ def recording_check(
 
 
 def warn_if_cannot_tell(
-    p_below: float, check: Mapping[str, float], sensor: Mapping[str, Any] | None
+    p_below: float,
+    check: Mapping[str, float],
+    sensor: Mapping[str, Any] | None,
+    prior_below: float | None = None,
 ) -> str | None:
     """Warn (:class:`SensorWarning`) when the side answer is vague; returns the message.
 
@@ -594,9 +597,13 @@ def warn_if_cannot_tell(
     side confident). The message names the sensor noise, the check's power (how often a
     demonstration of this size through this sensor gets a confident right side) and what
     would help. Also warns when the answer is confident but the check's power is below
-    one half: a confident answer the sensor cannot support.
+    one half: a confident answer the sensor cannot support. Silent when the prior itself
+    puts all its mass on one side (``prior_below`` 0 or 1: the prior, not the recording,
+    answers the side question).
     """
     if not check:
+        return None
+    if prior_below is not None and not 1e-9 < prior_below < 1 - 1e-9:
         return None
     vague = 1 - CONFIDENT < p_below < CONFIDENT
     if not vague and check["power"] >= 0.5:

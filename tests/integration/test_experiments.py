@@ -319,6 +319,11 @@ def test_goal_posterior(smoke_run):
     assert s["grid"][0] <= lo <= s["posterior_mean"] <= hi <= s["grid"][-1]
     assert s["posterior_sd"] > 0 and finite(s["log_evidence"])
     assert s["n_observations"] >= 2 and s["n_symbols"] >= 1
+    # the sensor it assumed, estimated from the (clean, simulated) demonstration: identity
+    assert s["sensor"]["estimated"] == ["noise_sd", "quantisation"]
+    assert s["sensor"]["noise_sd"] == 0.0 and s["sensor"]["quantisation"] == 0.0
+    table = (run / "summary_table.txt").read_text()
+    assert "sensor: 100 Hz, no noise, no quantisation (estimated)" in table
     # the grid engine: P(G < theta_min) is the posterior mass on the goals below the bound
     below = [p for g, p in zip(s["grid"], s["grid_posterior"], strict=True) if g < s["theta_min"]]
     assert s["p_goal_below_theta_min"] == pytest.approx(sum(below))

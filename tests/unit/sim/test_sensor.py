@@ -203,3 +203,26 @@ def test_no_warning_for_a_confident_answer_the_data_support():
         warnings.simplefilter("error", SensorWarning)
         assert warn_if_cannot_tell(0.999, check, {"noise_sd": 0.0}) is None
     assert recording_check(_conc(True), GOALS, 0.0, OBS, seed=0) == {}  # one side only
+
+
+# --------------------------------------------------------------------------- CLI / config
+def test_infer_takes_the_sensor_and_the_config_records_it(movement):
+    from goalbayes import experiments
+    from goalbayes.cli import INFER_OPTIONS, build_parser
+
+    args = build_parser().parse_args(
+        ["infer", "x.csv", "--sensor-noise", "0.002", "--quantisation", "0"]
+    )
+    assert (args.sensor_noise, args.quantisation) == (0.002, 0.0)
+    module = experiments.load("goal_posterior")
+    fields = {f.name for f in __import__("dataclasses").fields(module.Config)}
+    assert {INFER_OPTIONS[k][0] for k in ("sensor_noise", "quantisation")} <= fields
+    demo = Sensor(0.02, 1e-3).observe(movement, seed=3)
+    given = module.Config(sensor_noise=0.002, quantisation=0.0)
+    sensor, record = module.demonstration_sensor(given, demo)
+    assert sensor == Sensor(0.02, 0.002, 0.0) and record["estimated"] is False
+    half = module.Config(quantisation=0.0)
+    sensor, record = module.demonstration_sensor(half, demo)
+    assert record["estimated"] == ["noise_sd"] and sensor.noise_sd == pytest.approx(1e-3, rel=0.2)
+    with pytest.raises(ValueError, match="sensor_noise"):
+        module.Config(sensor_noise=-1.0)
