@@ -74,7 +74,7 @@ from goalbayes.sim import (
     wrap_angle,
 )
 from goalbayes.sim import energy as pendulum_energy
-from goalbayes.sim.sensor import recording_check, resolve_sensor, warn_if_cannot_tell
+from goalbayes.sim.sensor import Sensor, recording_check, resolve_sensor, warn_if_cannot_tell
 
 __all__ = [
     "DEFAULT_GOAL_MAX",
@@ -154,6 +154,8 @@ def observables(traj: Trajectory) -> dict[str, np.ndarray]:
 
 def _predictive_fn(demo: Trajectory, table: LikelihoodTable, body: Pendulum):
     """``(draws, seed) -> {name: (n, ...)}``: simulated observables at latent draws."""
+    rec = table.info.get("sensor") or {}
+    sensor = Sensor(demo.dt, rec.get("noise_sd", 0.0), rec.get("quantisation", 0.0))
 
     def predict(draws: Mapping[str, np.ndarray], seed: int) -> dict[str, np.ndarray]:
         n = len(next(iter(draws.values())))
@@ -165,11 +167,12 @@ def _predictive_fn(demo: Trajectory, table: LikelihoodTable, body: Pendulum):
             body.replace(**params) if params else body,
             EnergyController(torch.as_tensor(np.asarray(draws["G"]), dtype=DTYPE)),
             duration=demo.num_steps * demo.dt,
-            dt=demo.dt,
+            dt=sensor.integration_step(),
             num_trials=1,
             seed=seed,
             backend="numba",
         )
+        sims = sensor.observe(sims, seed=seed)  # recorded as the demonstration was
         return {
             **_count_variables(counts),
             **{k: v.reshape(n, 1) for k, v in observables(sims).items()},

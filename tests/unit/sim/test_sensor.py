@@ -226,3 +226,28 @@ def test_infer_takes_the_sensor_and_the_config_records_it(movement):
     assert record["estimated"] == ["noise_sd"] and sensor.noise_sd == pytest.approx(1e-3, rel=0.2)
     with pytest.raises(ValueError, match="sensor_noise"):
         module.Config(sensor_noise=-1.0)
+
+
+@pytest.mark.slow  # three likelihood tables: ~5 s alone, far more on a loaded machine
+def test_infer_goal_observes_the_candidates_through_the_sensor(movement):
+    """A 50-Hz, 2-mrad, 12-bit recording (tuning seed 4001), tiny candidate settings."""
+    from goalbayes.models.goal import build_likelihood_table, infer_goal
+
+    demo = Sensor(0.02, 2e-3, bits_to_step(12)).observe(movement, seed=11)
+    fast = dict(num_trials=2, duration=20.0, transient=5.0, seed=4002)
+    grid = {"G": [0.0, 0.3, 0.6]}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SensorWarning)
+        post = infer_goal(demo, grid=grid, **fast)
+    rec = post.settings["sensor"]
+    assert rec["estimated"] is True and rec["interval"] == pytest.approx(0.02)
+    assert rec["noise_sd"] == pytest.approx(2e-3, rel=0.2)
+    assert set(post.settings["recording_check"]) == {"power", "power_failed", "power_achieved"}
+    with pytest.raises(ValueError, match="'estimate', None"):
+        infer_goal(demo, grid=grid, sensor="none", **fast)
+    # the candidates are recorded as the demonstration was: on its value grid, at 50 Hz
+    seen = Sensor(0.02, 2e-3, bits_to_step(12))
+    tab = build_likelihood_table(demo, axes=grid, sensor=seen, **fast)
+    clean = build_likelihood_table(demo, axes=grid, sensor=Sensor(0.02), **fast)
+    assert tab.info["sensor"] == seen.to_dict() and clean.info["sensor"]["noise_sd"] == 0.0
+    assert not np.array_equal(tab.concentration, clean.concentration)
