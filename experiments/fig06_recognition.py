@@ -8,7 +8,7 @@ with the first 10 s dropped (5000 samples). For each feature of
 action (Gaussian mixture with AIC for the six plain features, the Weibull-gamma mixture
 with AIC on the delay-embedded positions for the pointwise dimension, the test point's
 neighbours searched in the class's training set) and every test point goes to the class
-of larger density (the study's pieces: :mod:`goalbayes.recognition_study`). Reported: the
+of larger density (the study's pieces: :mod:`goalbayes.studies.recognition`). Reported: the
 balanced accuracy per feature, mean and sd over replicates (Fig. 6), the y-position /
 energy plane coloured by the neighbourhood-averaged pointwise dimension (Fig. 7) and that
 dimension against y (Fig. 8).
@@ -26,17 +26,19 @@ import math
 import sys
 import time
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 
+from goalbayes._validation import each, interval
 from goalbayes.recognition import (
     FEATURES,
     per_class_accuracy,
     summarize,
     window_accuracy,
 )
-from goalbayes.recognition_study import (
+from goalbayes.studies.recognition import (
     CLASSES,
     METHOD_KEYS,
     RecognitionConfig,
@@ -71,7 +73,7 @@ LABELS = {
 
 @dataclasses.dataclass(frozen=True)
 class Config(RecognitionConfig):
-    """Simulation I settings; see :class:`~goalbayes.recognition_study.RecognitionConfig`.
+    """Simulation I settings; see :class:`~goalbayes.studies.recognition.RecognitionConfig`.
 
     Attributes:
         windows: Window lengths (s) of whole-action classification; a window longer
@@ -79,30 +81,28 @@ class Config(RecognitionConfig):
         neighborhood: Neighbours averaged over in the y-energy plane (Figs. 7-8).
     """
 
+    _parameter_constraints = {
+        "windows": each(interval(Real, 0, None, closed="neither")),
+        "neighborhood": interval(Integral, 1, None, closed="left"),
+    }
+    SMOKE = {
+        "duration": 15.0,
+        "transient": 5.0,
+        "replicates": 2,
+        "lags": 10,
+        "max_components": 3,
+        "spectrum_window": 2.0,
+        "windows": (0.1, 1.0, 10.0),
+        "neighborhood": 20,
+    }
+
     windows: tuple[float, ...] = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
     neighborhood: int = 100
 
     def validate(self) -> None:
         super().validate()
-        if self.neighborhood < 1:
-            raise ConfigError(f"neighborhood must be >= 1, got {self.neighborhood}")
-        if not self.windows or any(not (math.isfinite(v) and v > 0) for v in self.windows):
-            raise ConfigError(f"windows must be positive lengths in s, got {self.windows}")
         if any(int(round(v / self.dt)) < 1 for v in self.windows):
             raise ConfigError(f"every window must be at least one step dt={self.dt}")
-
-    def smoke(self) -> Config:
-        return dataclasses.replace(
-            self,
-            duration=15.0,
-            transient=5.0,
-            replicates=2,
-            lags=10,
-            max_components=3,
-            spectrum_window=2.0,
-            windows=(0.1, 1.0, 10.0),
-            neighborhood=20,
-        )
 
 
 def window_samples(config: Config, n_points: int) -> list[int]:
