@@ -50,7 +50,7 @@ import numpy as np
 import torch
 
 from goalbayes.sim.body import DTYPE, EnergyController, Pendulum
-from goalbayes.sim.simulator import simulate
+from goalbayes.sim.simulator import simulate_pendulum
 from goalbayes.sim.trajectory import Trajectory
 
 __all__ = [
@@ -392,7 +392,7 @@ def body_difference_var(
     )
     goals = torch.tensor([0.0, theta_min if theta_min > 0 else 0.5], dtype=DTYPE)
     sensor = Sensor(interval=interval)
-    traj = simulate(
+    traj = simulate_pendulum(
         body,
         EnergyController(goals),
         duration=70.0,
@@ -596,10 +596,11 @@ def warn_if_cannot_tell(
     Vague: ``P(G < theta_min)`` between ``1 - CONFIDENT`` and :data:`CONFIDENT` (neither
     side confident). The message names the sensor noise, the check's power (how often a
     demonstration of this size through this sensor gets a confident right side) and what
-    would help. Also warns when the answer is confident but the check's power is below
-    one half: a confident answer the sensor cannot support. Silent when the prior itself
-    puts all its mass on one side (``prior_below`` 0 or 1: the prior, not the recording,
-    answers the side question).
+    would help; when the power is high, it says the sensor is not the reason (e.g. an
+    unconverged sampling engine). Also warns when the answer is confident but the check's
+    power is below one half: a confident answer the sensor cannot support. Silent when the
+    prior itself puts all its mass on one side (``prior_below`` 0 or 1: the prior, not the
+    recording, answers the side question).
     """
     if not check:
         return None
@@ -610,14 +611,25 @@ def warn_if_cannot_tell(
         return None
     noise = float((sensor or {}).get("noise_sd", 0.0))
     quant = float((sensor or {}).get("quantisation", 0.0))
-    state = f"P(G < theta_min) = {p_below:.2f} is vague" if vague else "a confident side"
-    msg = (
-        f"{state}: through this sensor (noise {1e3 * noise:.2g} mrad, quantisation "
-        f"{1e3 * quant:.2g} mrad) a demonstration of this length gets a confident right side "
-        f"in {100 * check['power_failed']:.0f} % (goal-failed) / "
-        f"{100 * check['power_achieved']:.0f} % (goal-achieved) of simulated cases; a longer "
-        "recording or a less noisy sensor would help"
+    sensor_txt = f"noise {1e3 * noise:.2g} mrad, quantisation {1e3 * quant:.2g} mrad"
+    power = (
+        f"{100 * check['power_failed']:.0f} % (goal-failed) / "
+        f"{100 * check['power_achieved']:.0f} % (goal-achieved) of simulated cases"
     )
+    if check["power"] < 0.5:
+        state = f"P(G < theta_min) = {p_below:.2f} is vague" if vague else "a confident side"
+        msg = (
+            f"{state}: through this sensor ({sensor_txt}) a demonstration of this length gets "
+            f"a confident right side in only {power}; a longer recording or a less noisy "
+            "sensor would help"
+        )
+    else:  # vague although such recordings usually are not: not the sensor's doing
+        msg = (
+            f"P(G < theta_min) = {p_below:.2f} is vague, although through this sensor "
+            f"({sensor_txt}) a demonstration of this length gets a confident right side in "
+            f"{power}: the sensor is not the reason (check the engine's convergence and the "
+            "model's fit)"
+        )
     import warnings
 
     warnings.warn(msg, SensorWarning, stacklevel=3)

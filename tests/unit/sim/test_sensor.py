@@ -202,6 +202,9 @@ def test_no_warning_for_a_confident_answer_the_data_support():
     with warnings.catch_warnings():
         warnings.simplefilter("error", SensorWarning)
         assert warn_if_cannot_tell(0.999, check, {"noise_sd": 0.0}) is None
+        assert warn_if_cannot_tell(0.5, check, {"noise_sd": 0.0}, prior_below=1.0) is None
+    with pytest.warns(SensorWarning, match="the sensor is not the reason"):
+        warn_if_cannot_tell(0.5, check, {"noise_sd": 0.0})  # vague, but not the sensor's doing
     assert recording_check(_conc(True), GOALS, 0.0, OBS, seed=0) == {}  # one side only
 
 
