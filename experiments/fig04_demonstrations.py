@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from goalbayes._backends import REFERENCE_BACKEND
 from goalbayes._validation import interval
+from goalbayes.names import REFERENCE_BACKEND
 from goalbayes.sim import degree_of_optimality
 from goalbayes.workflow import DemonstrationConfig, RunDir, report, script_main
 

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 from scipy.stats import spearmanr
 
-from goalbayes._backends import REFERENCE_BACKEND
 from goalbayes._validation import each, interval, one_of
 from goalbayes.irl import START_STATES, fit_maxent_irl
+from goalbayes.names import REFERENCE_BACKEND
 from goalbayes.workflow import (
     ConfigError,
     DemonstrationConfig,

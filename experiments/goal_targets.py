@@ -19,6 +19,7 @@ import numpy as np
 
 from goalbayes._validation import interval, subset_of
 from goalbayes.models.settings import GoalEngineConfig
+from goalbayes.names import ENGINES
 from goalbayes.workflow import ConfigError, RunDir, child_seed, script_main
 
 NAME = "goal_targets"
@@ -51,7 +52,7 @@ class Config(GoalEngineConfig):
 
     _parameter_constraints = {
         "num_seeds": interval(Integral, 1, None, closed="left"),
-        "engines": subset_of("grid", "importance", "svi"),
+        "engines": subset_of(*ENGINES),
     }
 
     num_seeds: int = 10

@@ -24,8 +24,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from goalbayes._backends import DEFAULT_BACKEND, REFERENCE_BACKEND
 from goalbayes._validation import interval, one_of, validate_params
+from goalbayes.names import DEFAULT_BACKEND, REFERENCE_BACKEND
 from goalbayes.recognition import (
     FEATURES,
     DensityClassifier,

@@ -35,9 +35,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes._backends import DEFAULT_BACKEND
 from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.features import delay_embed, one_swing
+from goalbayes.names import DEFAULT_BACKEND
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate
 from goalbayes.symbols.method import MethodConfig
 from goalbayes.symbols.transitions import (

@@ -30,8 +30,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from goalbayes._backends import BACKENDS, DEFAULT_BACKEND
 from goalbayes._validation import interval, one_of, validate_params
+from goalbayes.names import BACKENDS, DEFAULT_BACKEND
 from goalbayes.workflow.files import to_jsonable
 
 __all__ = [

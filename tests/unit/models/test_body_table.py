@@ -114,9 +114,7 @@ def test_pendulum_body_table_equals_the_pendulum_builder():
 
 def test_precomputed_candidates_give_the_same_posterior(arm_demo, arm_post):
     goals = ARM.default_goals()
-    cand = simulate(
-        ARM, ReachController(goal=goals), duration=6.0, num_trials=2, seed=5, drop=1.0
-    )
+    cand = simulate(ARM, ReachController(goal=goals), duration=6.0, num_trials=2, seed=5, drop=1.0)
     post = infer_goal(arm_demo, body=ARM, candidates=ARM.positions(cand), **SMALL)
     # the same posterior as the table that simulated its candidates itself (arm_table)
     np.testing.assert_array_equal(post.marginal()[1], arm_post.marginal()[1])

@@ -219,7 +219,7 @@ def test_infer_takes_the_sensor_and_the_config_records_it(movement):
     assert (args.sensor_noise, args.quantisation) == (0.002, 0.0)
     module = experiments.load("goal_posterior")
     fields = {f.name for f in __import__("dataclasses").fields(module.Config)}
-    assert {INFER_OPTIONS[k][0] for k in ("sensor_noise", "quantisation")} <= fields
+    assert {INFER_OPTIONS[k] for k in ("sensor_noise", "quantisation")} <= fields
     demo = Sensor(0.02, 1e-3).observe(movement, seed=3)
     given = module.Config(sensor_noise=0.002, quantisation=0.0)
     sensor, record = module.demonstration_sensor(given, demo)
