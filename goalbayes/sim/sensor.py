@@ -596,9 +596,10 @@ def warn_if_cannot_tell(
     Vague: ``P(G < theta_min)`` between ``1 - CONFIDENT`` and :data:`CONFIDENT` (neither
     side confident). The message names the sensor noise, the check's power (how often a
     demonstration of this size through this sensor gets a confident right side) and what
-    would help; when the power is high, it says the sensor is not the reason (e.g. an
-    unconverged sampling engine). Also warns when the answer is confident but the check's
-    power is below one half: a confident answer the sensor cannot support. Silent when the
+    would help; when the power is itself confident (>= :data:`CONFIDENT`), it says the
+    sensor is not the reason (e.g. an unconverged sampling engine). Also warns when the
+    answer is confident but the check's power is below one half: a confident answer the
+    sensor cannot support. Silent when the
     prior itself puts all its mass on one side (``prior_below`` 0 or 1: the prior, not the
     recording, answers the side question).
     """
@@ -616,7 +617,7 @@ def warn_if_cannot_tell(
         f"{100 * check['power_failed']:.0f} % (goal-failed) / "
         f"{100 * check['power_achieved']:.0f} % (goal-achieved) of simulated cases"
     )
-    if check["power"] < 0.5:
+    if check["power"] < CONFIDENT:
         state = f"P(G < theta_min) = {p_below:.2f} is vague" if vague else "a confident side"
         msg = (
             f"{state}: through this sensor ({sensor_txt}) a demonstration of this length gets "
