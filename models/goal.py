@@ -30,13 +30,19 @@ Pure: no I/O; imports only the engine.
 
 from __future__ import annotations
 
+import difflib
+import inspect
+import sys
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from goalbayes._validation import check_choice, check_int
+from goalbayes.diagnostics import OBSERVATION_HASH, series_hash
 from goalbayes.inference import GoalPosterior, run_engine
-from goalbayes.models.body_table import one_movement
+from goalbayes.models.body_table import build_body_table, one_movement
 from goalbayes.models.goal_table import (
     DEFAULT_GOAL_MAX,
     LikelihoodTable,
@@ -50,6 +56,7 @@ from goalbayes.models.programs import goal_model, goal_model_grid
 from goalbayes.models.registry import GOAL_MODELS, MODELS, GoalModel, user_model
 from goalbayes.names import ENGINES
 from goalbayes.sim import Body, Pendulum, Trajectory, one_trial
+from goalbayes.sim.io import check_infer_arguments
 from goalbayes.sim.sensor import recording_check, warn_if_cannot_tell
 
 __all__ = [
@@ -86,6 +93,7 @@ def infer_goal(
     trial: int | None = None,
     refine: int | None = None,
     sensor: Any = "estimate",
+    progress: bool | None = None,
     **table_kwargs: Any,
 ) -> GoalPosterior:
     """Posterior over the goal G (and latent body axes) behind a demonstration.
@@ -146,8 +154,11 @@ def infer_goal(
             another kind takes ``"estimate"``/``None``, both the identity). Recorded in
             ``posterior.settings["sensor"]``; a recording whose sides the sensor leaves
             indistinguishable warns (:class:`~goalbayes.sim.sensor.SensorWarning`).
+        progress: tqdm bars for the table build (its stages) and the SVI steps; ``None``:
+            on when stderr is a terminal, ``False``: off.
         **table_kwargs: Passed to :func:`build_likelihood_table` (num_trials,
-            embedding_lags, duration, tempering, ...).
+            embedding_lags, duration, tempering, ...); a keyword it does not take is
+            refused here, with the closest valid one.
 
     Returns:
         A :class:`~goalbayes.inference.GoalPosterior` over G (and the other axes), with
@@ -158,11 +169,16 @@ def infer_goal(
             multi-trial or NaN demonstration, non-positive sample/step counts, or a model
             that does not support the body or the engine.
     """
+    check_infer_arguments(
+        demonstration, engine=engine, grid=grid, num_samples=num_samples, svi_steps=svi_steps,
+        seed=seed, table_kwargs=table_kwargs, engines=ENGINES, body=body,
+    )  # fmt: skip
     spec = _declaration(model)
     check_choice("engine", engine, ENGINES, caller="infer_goal")
     num_samples = check_int("num_samples", num_samples, min=1, caller="infer_goal")
     svi_steps = check_int("svi_steps", svi_steps, min=1, caller="infer_goal")
     kind = _body_kind(body)
+    _check_keywords(table_kwargs, spec.name, kind)
     pick = one_trial if kind == "pendulum" else one_movement  # a pendulum's: a Trajectory
     request = Request(
         demonstration=pick(demonstration, trial, what="demonstration"),
@@ -175,6 +191,7 @@ def infer_goal(
         refine=refine,
         options=table_kwargs,
         sensor=sensor,
+        progress=progress,
     )
     program = spec.program(engine)
     inputs = spec.inputs(kind, request)
@@ -187,8 +204,10 @@ def infer_goal(
         num_samples=num_samples,
         num_steps=svi_steps,
         seed=seed,
+        progress=_on(progress),
     )
     declared = {"engine": engine, "model": spec.name}
+    declared[OBSERVATION_HASH] = _series_hash(request.demonstration)
     if spec.observation is not None:
         declared["observation_site"] = spec.observation
     post = GoalPosterior.from_engine(
@@ -244,3 +263,47 @@ def _body_kind(body: Any) -> str:
             f"body must be a Pendulum or follow goalbayes.sim.Body; got {type(body).__name__}"
         )
     return "body"
+
+
+def _on(progress: bool | None) -> bool:
+    """``progress``, its default (``None``) meaning: stderr is a terminal."""
+    if progress is None:
+        return bool(getattr(sys.stderr, "isatty", None) and sys.stderr.isatty())
+    return bool(progress)
+
+
+def _series_hash(demonstration: Any) -> str:
+    """The hash of the raw observed series (times and angles, or joint angles)."""
+    states = getattr(demonstration, "theta", None)
+    if states is None:
+        states = getattr(demonstration, "q", None)
+    return series_hash(np.asarray(demonstration.time), np.asarray(states))
+
+
+#: infer_goal's own keywords (beside the demonstration), for the misspelling message.
+_OWN_KEYWORDS = (
+    "body", "model", "prior", "engine", "grid", "num_samples", "seed", "table", "svi_steps",
+    "trial", "refine", "progress",
+)  # fmt: skip
+
+
+def _check_keywords(kwargs: Mapping[str, Any], model: str, kind: str) -> None:
+    """Refuse a keyword that neither infer_goal nor the table builder it goes to takes,
+    naming infer_goal and the closest valid keyword (``num_trail`` -> ``num_trials``)."""
+    if not kwargs or model not in MODELS or model == "irl":
+        return  # a user's program and the IRL model take their own keywords
+    builder = build_likelihood_table if kind == "pendulum" else build_body_table
+    params = inspect.signature(builder).parameters
+    taken = [k for k, p in params.items() if p.kind is p.KEYWORD_ONLY]
+    fixed = {"body", "axes", "seed", "progress", "goals"}
+    valid = [*_OWN_KEYWORDS, *(k for k in taken if k not in fixed)]
+    for key in kwargs:
+        if key in valid:
+            continue
+        close = difflib.get_close_matches(key, valid, n=1)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        table_keys = ", ".join(valid[len(_OWN_KEYWORDS) :])
+        raise TypeError(
+            f"infer_goal() got an unexpected keyword {key!r}; {hint}it takes "
+            f"{', '.join(_OWN_KEYWORDS)} and the table's {table_keys}"
+        )

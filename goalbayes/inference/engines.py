@@ -463,6 +463,7 @@ def run_engine(
     num_samples: int = 2000,
     num_steps: int = 600,
     seed: int = 0,
+    progress: bool = False,
 ) -> EngineResult:
     """Run the engine named ``engine`` on ``model(*args, **kwargs)``: the one dispatch.
 
@@ -476,6 +477,7 @@ def run_engine(
         num_samples: Draws of the sampling engines (>= 1; unused by the grid).
         num_steps: SVI optimisation steps (>= 1).
         seed: Seed of the sampling engines.
+        progress: A tqdm bar over the SVI steps (the one engine that iterates).
 
     Returns:
         The engine's :class:`~goalbayes.inference.posterior.EngineResult`; make it a
@@ -493,5 +495,5 @@ def run_engine(
         return _importance(model, args, kwargs, num_samples, seed, target)
     num_steps = check_int("num_steps", num_steps, min=1, caller="run_engine")
     return _svi(
-        model, args, kwargs, num_steps, SVI_LR, SVI_PARTICLES, num_samples, seed, target, False
+        model, args, kwargs, num_steps, SVI_LR, SVI_PARTICLES, num_samples, seed, target, progress
     )

@@ -31,6 +31,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from goalbayes._files import read_text_file
 from goalbayes._validation import interval, one_of, validate_params
 from goalbayes.names import BACKENDS, DEFAULT_BACKEND
 from goalbayes.workflow.fielddocs import field_docs
@@ -38,6 +39,7 @@ from goalbayes.workflow.files import to_jsonable
 
 __all__ = [
     "MAX_GRID_POINTS",
+    "MAX_SEED",
     "ArmDemonstrationConfig",
     "ConfigError",
     "DemonstrationConfig",
@@ -54,6 +56,12 @@ __all__ = [
 #: Largest grid :func:`regular_grid` builds (a million points: 8 MB of goals, and far more
 #: cells than any experiment can simulate on one machine).
 MAX_GRID_POINTS = 1_000_000
+
+
+#: Longest string a config value may hold (a path is at most 4096 bytes on Linux).
+MAX_CONFIG_STRING = 4096
+#: Largest seed (torch and NumPy take 64-bit signed seeds).
+MAX_SEED = 2**63 - 1
 
 
 class ConfigError(ValueError):
@@ -235,7 +243,7 @@ class ExperimentConfig:
     """
 
     _parameter_constraints: ClassVar[Mapping[str, Any]] = {
-        "seed": interval(Integral, 0, None, closed="left"),
+        "seed": interval(Integral, 0, MAX_SEED, closed="both"),
     }
     SMOKE: ClassVar[Mapping[str, Any]] = {}
 
@@ -408,6 +416,12 @@ def config_from_mapping(cls: type[ExperimentConfig], data: Mapping[str, Any]) ->
     """Build ``cls`` from a mapping; unknown keys, wrong types and bad values raise
     :class:`ConfigError` naming the key."""
     names = {f.name for f in dataclasses.fields(cls)}
+    for key, value in data.items():
+        if isinstance(value, str) and len(value) > MAX_CONFIG_STRING:
+            raise ConfigError(
+                f"{str(key)[:40]} is a string of {len(value):,} characters; a config value "
+                f"holds at most {MAX_CONFIG_STRING:,} (a name or a path)"
+            )
     unknown = sorted(set(data) - names)
     if unknown:
         raise ConfigError(
@@ -423,17 +437,16 @@ def config_from_mapping(cls: type[ExperimentConfig], data: Mapping[str, Any]) ->
 
 
 def _read_text(path: Path, what: str) -> str:
-    """A text file's contents (UTF-8, a leading BOM accepted) or a ConfigError naming it."""
+    """A text file's contents (UTF-8, a leading BOM accepted) or a ConfigError naming it.
+
+    Only a regular file of at most :data:`~goalbayes._files.MAX_TEXT_BYTES` is read: a named
+    pipe, a device (``/dev/zero``), a symlink loop or a huge file is refused by name, never
+    opened or read without bound.
+    """
     try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"{what} {path} does not exist") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{what} {path} is a directory, not a file") from None
-    except PermissionError:
-        raise ConfigError(f"{what} {path} cannot be read (permission denied)") from None
-    except OSError as exc:
-        raise ConfigError(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
+        data = read_text_file(path, what)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     try:
@@ -459,7 +472,15 @@ def load_config(cls: type[ExperimentConfig], path: str | os.PathLike) -> Experim
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
-    return config_from_mapping(cls, data)
+    except RecursionError:
+        raise ConfigError(
+            f"config file {path} nests tables or arrays too deeply; a config is a flat table "
+            "with a few [sections]"
+        ) from None
+    try:
+        return config_from_mapping(cls, data)
+    except RecursionError:
+        raise ConfigError(f"config file {path} nests values too deeply") from None
 
 
 def _toml_value(value: Any) -> str:

@@ -221,8 +221,8 @@ def test_user_errors(failed):
         infer_goal(demo, table=tab, engine="mcmc")
     with pytest.raises(ValueError, match="model"):
         infer_goal(demo, table=tab, model="nope")
-    with pytest.raises(ValueError, match="outside the prior's support"):
-        infer_goal(demo, table=tab, prior=dist.Uniform(0.0, 0.5))
+    with pytest.raises(ValueError, match="outside the parameter's range"):
+        infer_goal(demo, table=tab, prior=dist.Uniform(0.0, 1.5))
     with pytest.raises(ValueError, match="svi_steps"):
         infer_goal(demo, table=tab, engine="svi", svi_steps=0)
     with pytest.raises(ValueError, match="num_samples"):
@@ -305,7 +305,11 @@ def test_predictive_groups_and_plots(failed_post, tmp_path):
     assert "setting_engine" in idata.attrs and not any(
         k.startswith("setting_") for k in idata.constant_data.data_vars
     )
-    az.plot_ppc(idata, var_names=["hits_per_minute"])
+    # one value per recording: not observed_data (plot_ppc would draw an empty panel)
+    assert "hits_per_minute" not in idata.observed_data
+    assert pp["hits_per_minute"].shape == (2, 40)
+    observed = float(idata.constant_data["observed_hits_per_minute"])
+    az.plot_posterior(pp, var_names=["hits_per_minute"], ref_val=observed)
     az.plot_loo_pit(idata, y="changes")
     matplotlib.pyplot.close("all")
 
