@@ -209,6 +209,7 @@ def main(config: Config, run: RunDir) -> dict:
 
     from goalbayes.diagnostics import compare, to_inference_data
     from goalbayes.models.goal import infer_goal, with_barrier
+    from goalbayes.sim.sensor import SensorWarning
 
     stages: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -233,7 +234,23 @@ def main(config: Config, run: RunDir) -> dict:
     stages["likelihood_table"] = time.perf_counter() - t0
 
     def fit(prior_g, engine: str = "grid", tab=table):
-        """The posterior of the configured model under ``prior_g``."""
+        """The posterior of the configured model under ``prior_g`` (the recording's
+        SensorWarning is taken from the main posterior only, into the summary)."""
+        if not quiet_sensor:
+            return record_sensor_warning(prior_g, engine, tab)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SensorWarning)
+            return fit_one(prior_g, engine, tab)
+
+    def record_sensor_warning(prior_g, engine, tab):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SensorWarning)
+            out = fit_one(prior_g, engine, tab)
+        found = [str(w.message) for w in caught if issubclass(w.category, SensorWarning)]
+        sensor_warning.extend(found[:1])
+        return out
+
+    def fit_one(prior_g, engine, tab):
         if tab is None:
             return infer_goal(demo, model="irl", grid=config.goals, prior=prior_g, seed=config.seed)
         return infer_goal(
@@ -242,7 +259,10 @@ def main(config: Config, run: RunDir) -> dict:
         )  # fmt: skip
 
     t0 = time.perf_counter()
+    sensor_warning: list[str] = []
+    quiet_sensor = False
     post = fit(prior, config.engine)
+    quiet_sensor = True
     grid_post = post if config.engine == "grid" else fit(prior)
     stages["inference"] = time.perf_counter() - t0
     tm = config.theta_min
@@ -256,7 +276,7 @@ def main(config: Config, run: RunDir) -> dict:
     if table is not None:
         record = table.info["sensor"]
         footer = f"sensor: {sensor.describe()}" + (" (estimated)" if record["estimated"] else "")
-        footer += "\n"
+        footer += "".join(f"\nwarning: {w}" for w in sensor_warning) + "\n"
     run.write_text("summary_table.txt", f"{header}\n{text}\n{footer}")
     run.write_text("summary_table.csv", table_df.to_csv())
     t0 = time.perf_counter()
@@ -332,6 +352,7 @@ def main(config: Config, run: RunDir) -> dict:
         "tempering": None if table is None else table.tempering,
         "sensor": None if table is None else table.info["sensor"],
         "recording_check": post.settings.get("recording_check"),
+        "sensor_warning": sensor_warning[0] if sensor_warning else None,
         "implied_tempering": None if table is None else table.info["implied_tempering"],
         "tempering_sensitivity": None
         if table is None
