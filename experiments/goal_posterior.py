@@ -90,6 +90,8 @@ class Config(GoalEngineConfig):
         "engine": one_of(*ENGINES),
         "observed_dt": [interval(Real, 0, None, closed="neither"), None],
         "observed_segment": [one_of("longest"), None],
+        "sensor_noise": [interval(Real, 0, None, closed="left"), None],
+        "quantisation": [interval(Real, 0, None, closed="left"), None],
     }
 
     demo_goal: float | None = 0.0
@@ -104,6 +106,8 @@ class Config(GoalEngineConfig):
     engine: str = "grid"
     model: str = "dof"
     prior: str = "uniform"
+    sensor_noise: float | None = None
+    quantisation: float | None = None
     compare_models: bool = True
 
     def __post_init__(self) -> None:
@@ -159,6 +163,24 @@ def load_demonstration(config: Config):
     return config.demonstration(config.demo_goal, child_seed(config.seed, "demo"))
 
 
+def demonstration_sensor(config: Config, demo) -> tuple[object, dict]:
+    """The sensor that recorded ``demo``: the config's values (``sensor_noise``,
+    ``quantisation``, rad), the rest estimated (:func:`goalbayes.sim.sensor.estimate_sensor`)."""
+    from goalbayes.sim.sensor import Sensor, estimate_sensor
+
+    if config.sensor_noise is not None and config.quantisation is not None:
+        sensor = Sensor(demo.dt, config.sensor_noise, config.quantisation)
+        return sensor, sensor.to_dict() | {"estimated": False}
+    est = estimate_sensor(demo)
+    noise = est.sensor.noise_sd if config.sensor_noise is None else config.sensor_noise
+    quant = est.sensor.quantisation if config.quantisation is None else config.quantisation
+    sensor = Sensor(demo.dt, noise, quant)
+    record = est.to_dict() | sensor.to_dict()
+    given = (("noise_sd", config.sensor_noise), ("quantisation", config.quantisation))
+    record["estimated"] = [k for k, v in given if v is None]
+    return sensor, record
+
+
 def model_and_prior(config: Config):
     """``(model name, prior distribution or None)`` of the config, checked (the names of
     ``goalbayes.models.registry.MODELS``; the text of :func:`~goalbayes.models.priors
@@ -187,6 +209,7 @@ def main(config: Config, run: RunDir) -> dict:
 
     from goalbayes.diagnostics import compare, to_inference_data
     from goalbayes.models.goal import infer_goal, with_barrier
+    from goalbayes.sim.sensor import SensorWarning
 
     stages: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -198,17 +221,36 @@ def main(config: Config, run: RunDir) -> dict:
     table = None
     if model != "irl":  # the IRL model has its own likelihood (no candidate table)
         goals = config.goals if model == "dof" else with_barrier(config.goals, tm)
+        sensor, sensor_record = demonstration_sensor(config, demo)
         table = config.likelihood_table(
             demo,
             child_seed(config.seed, "candidates"),
             body=body,
             axes={"G": goals},
             progress=run.progress,
+            sensor=sensor,
         )
+        table.info["sensor"] = sensor_record
     stages["likelihood_table"] = time.perf_counter() - t0
 
     def fit(prior_g, engine: str = "grid", tab=table):
-        """The posterior of the configured model under ``prior_g``."""
+        """The posterior of the configured model under ``prior_g`` (the recording's
+        SensorWarning is taken from the main posterior only, into the summary)."""
+        if not quiet_sensor:
+            return record_sensor_warning(prior_g, engine, tab)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SensorWarning)
+            return fit_one(prior_g, engine, tab)
+
+    def record_sensor_warning(prior_g, engine, tab):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SensorWarning)
+            out = fit_one(prior_g, engine, tab)
+        found = [str(w.message) for w in caught if issubclass(w.category, SensorWarning)]
+        sensor_warning.extend(found[:1])
+        return out
+
+    def fit_one(prior_g, engine, tab):
         if tab is None:
             return infer_goal(demo, model="irl", grid=config.goals, prior=prior_g, seed=config.seed)
         return infer_goal(
@@ -217,7 +259,10 @@ def main(config: Config, run: RunDir) -> dict:
         )  # fmt: skip
 
     t0 = time.perf_counter()
+    sensor_warning: list[str] = []
+    quiet_sensor = False
     post = fit(prior, config.engine)
+    quiet_sensor = True
     grid_post = post if config.engine == "grid" else fit(prior)
     stages["inference"] = time.perf_counter() - t0
     tm = config.theta_min
@@ -227,7 +272,12 @@ def main(config: Config, run: RunDir) -> dict:
     header = (
         f"goal posterior ({model} model, {config.engine} engine{tempering}, prior {config.prior}):"
     )
-    run.write_text("summary_table.txt", f"{header}\n{text}\n")
+    footer = ""
+    if table is not None:
+        record = table.info["sensor"]
+        footer = f"sensor: {sensor.describe()}" + (" (estimated)" if record["estimated"] else "")
+        footer += "".join(f"\nwarning: {w}" for w in sensor_warning) + "\n"
+    run.write_text("summary_table.txt", f"{header}\n{text}\n{footer}")
     run.write_text("summary_table.csv", table_df.to_csv())
     t0 = time.perf_counter()
     idata = to_inference_data(post, seed=config.seed, progress=run.progress)
@@ -300,6 +350,9 @@ def main(config: Config, run: RunDir) -> dict:
         "model": model,
         "prior": config.prior,
         "tempering": None if table is None else table.tempering,
+        "sensor": None if table is None else table.info["sensor"],
+        "recording_check": post.settings.get("recording_check"),
+        "sensor_warning": sensor_warning[0] if sensor_warning else None,
         "implied_tempering": None if table is None else table.info["implied_tempering"],
         "tempering_sensitivity": None
         if table is None

@@ -57,6 +57,7 @@ from goalbayes.models.registry import GOAL_MODELS, MODELS, GoalModel, user_model
 from goalbayes.names import ENGINES
 from goalbayes.sim import Body, Pendulum, Trajectory, one_trial
 from goalbayes.sim.io import check_infer_arguments
+from goalbayes.sim.sensor import recording_check, warn_if_cannot_tell
 
 __all__ = [
     "DEFAULT_GOAL_MAX",
@@ -91,6 +92,7 @@ def infer_goal(
     svi_steps: int = 600,
     trial: int | None = None,
     refine: int | None = None,
+    sensor: Any = "estimate",
     progress: bool | None = None,
     **table_kwargs: Any,
 ) -> GoalPosterior:
@@ -144,6 +146,14 @@ def infer_goal(
             ``"composite"`` (a swing's turning point locates G to a few mrad, so on the
             0.05-rad grid an off-grid goal collapsed onto its nearest grid point, its 90 %
             interval one point wide) and 1 for ``"dof"``.
+        sensor: The demonstration's sensor, through which the candidates are observed
+            (:mod:`goalbayes.sim.sensor`): ``"estimate"`` (the default: estimated from the
+            demonstration, :func:`~goalbayes.sim.sensor.estimate_sensor`), ``None`` (the
+            identity) or a :class:`~goalbayes.sim.sensor.Sensor`. The pendulum's table
+            models only (ignored with ``table``, which was built with its own; a body of
+            another kind takes ``"estimate"``/``None``, both the identity). Recorded in
+            ``posterior.settings["sensor"]``; a recording whose sides the sensor leaves
+            indistinguishable warns (:class:`~goalbayes.sim.sensor.SensorWarning`).
         progress: tqdm bars for the table build (its stages) and the SVI steps; ``None``:
             on when stderr is a terminal, ``False``: off.
         **table_kwargs: Passed to :func:`build_likelihood_table` (num_trials,
@@ -183,6 +193,7 @@ def infer_goal(
         engine=engine,
         refine=refine,
         options=table_kwargs,
+        sensor=sensor,
         progress=progress,
     )
     program = spec.program(engine)
@@ -202,7 +213,7 @@ def infer_goal(
     declared[OBSERVATION_HASH] = _series_hash(request.demonstration)
     if spec.observation is not None:
         declared["observation_site"] = spec.observation
-    return GoalPosterior.from_engine(
+    post = GoalPosterior.from_engine(
         result,
         site_log_lik=inputs.site_log_lik,
         observed=inputs.observed,
@@ -211,6 +222,23 @@ def infer_goal(
         settings=declared | dict(inputs.settings),
         constant_data=inputs.constant_data,
     )
+    if kind == "pendulum" and inputs.args and isinstance(inputs.args[0], LikelihoodTable):
+        _check_recording(post, inputs.args[0], seed)
+    return post
+
+
+def _check_recording(post: GoalPosterior, table: LikelihoodTable, seed: int) -> None:
+    """Can this recording tell the sides apart? Records the check and warns if not
+    (:func:`~goalbayes.sim.sensor.recording_check`, docs/science.md §4.6)."""
+    if list(table.axes) != ["G"]:
+        return
+    tm = float(table.info.get("body", {}).get("theta_min", 0.0))
+    check = recording_check(
+        table.concentration, table.axes["G"], tm, table.observation_counts, seed=seed
+    )
+    post.settings["recording_check"] = check
+    prior_below = float(post.prior_weights[post.infeasible(post.prior_values)].sum())
+    warn_if_cannot_tell(post.prob_infeasible(), check, table.info.get("sensor"), prior_below)
 
 
 def _declaration(model: str | Callable[..., Any]) -> GoalModel:

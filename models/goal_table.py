@@ -60,6 +60,7 @@ from goalbayes.models.other_body import imitate_pendulum
 from goalbayes.models.transition_rows import SharedChainSwings, TransitionRows
 from goalbayes.names import DEFAULT_BACKEND
 from goalbayes.sim import Pendulum, Trajectory, one_trial
+from goalbayes.sim.sensor import Sensor
 from goalbayes.symbols.likelihood import DoFLikelihood
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.symbols.transitions import conditional_probabilities, transition_counts
@@ -465,6 +466,7 @@ def build_likelihood_table(
     seed: int = 0,
     backend: str = DEFAULT_BACKEND,
     goal_bandwidth: float = PENDULUM_GOAL_BANDWIDTH,
+    sensor: Sensor | None = None,
     progress: bool | None = None,
     body_invariance: str = "different",
     invariance_measures: Sequence[str] | None = None,
@@ -500,6 +502,11 @@ def build_likelihood_table(
             surrogate of the chain over G); 0 keeps every grid point's own candidates. The
             default :data:`PENDULUM_GOAL_BANDWIDTH` (0.2) and the seeds that chose it are
             documented there.
+        sensor: The demonstration's sensor (:class:`~goalbayes.sim.sensor.Sensor`, at its
+            interval); the candidates are simulated at the body's integration step and
+            observed through it, so both sides of the likelihood see the same kind of
+            data. ``None``: the identity at the demonstration's interval (at 0.01 s the
+            candidates are exactly those simulated). Recorded in ``info["sensor"]``.
         progress: A tqdm bar over the stages (symbols of the demonstration, candidate
             simulation, their symbols, the likelihood); ``None``: on when stderr is a
             terminal.
@@ -552,12 +559,13 @@ def build_likelihood_table(
         k: (torch.tensor(flat[k], dtype=DTYPE) if k in flat else getattr(body, k))
         for k in BODY_AXES
     }
+    sensor = (Sensor() if sensor is None else sensor).at(demonstration.dt)
     cand, likelihood, invariance = imitate_pendulum(
         demonstration, body.replace(**params), flat["G"], likelihood,
         given_likelihood=given, latent_body=bool({"mass", "length"} & set(axes)),
         body_invariance=body_invariance, invariance_measures=invariance_measures,
         alphabet_share=alphabet_share, num_trials=num_trials, seed=seed, duration=duration,
-        transient=transient, backend=backend,
+        transient=transient, backend=backend, sensor=sensor,
     )  # fmt: skip
     obs = swing_observations(likelihood, demonstration)
     shape = tuple(len(v) for v in axes.values())
@@ -585,6 +593,7 @@ def build_likelihood_table(
         "method": _recorded_method(likelihood, method),
         "barrier": None if "theta_min" in axes else float(body.theta_min),
         "body_invariance": invariance.record(),
+        "sensor": sensor.to_dict(),
     }
     bar.stage(None)
     return assemble_table(

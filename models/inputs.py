@@ -45,6 +45,7 @@ from goalbayes.names import DEFAULT_BACKEND
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate, wrap_angle
 from goalbayes.sim import energy as pendulum_energy
 from goalbayes.sim.io import outside_reach
+from goalbayes.sim.sensor import Sensor, resolve_sensor
 
 if TYPE_CHECKING:
     from goalbayes.models.registry import GoalModel
@@ -75,6 +76,7 @@ class Request:
         body: The imitator's body; ``None``: the demonstration's own.
         prior, grid, table, seed, engine, refine: As in ``infer_goal``.
         options: ``infer_goal``'s further keywords (the table's, or the program's).
+        sensor: ``infer_goal``'s ``sensor`` (:func:`goalbayes.sim.sensor.resolve_sensor`).
         progress: Progress bars of the table build (``None``: on a terminal).
     """
 
@@ -87,6 +89,7 @@ class Request:
     engine: str
     refine: int | None
     options: Mapping[str, Any] = field(default_factory=dict)
+    sensor: Any = "estimate"
     progress: bool | None = None
 
     def refuse(self, model: str, *names: str) -> None:
@@ -225,10 +228,12 @@ def pendulum_table_inputs(spec: GoalModel, req: Request) -> ModelInputs:
         if k not in axes:
             raise ValueError(f"a prior of {k} needs a grid for {k} (grid={{'{k}': ...}})")
     if table is None:
+        seen, record = resolve_sensor(req.sensor, demonstration)
         table = build_likelihood_table(
-            demonstration, body=req.body, axes=axes, seed=req.seed, progress=req.progress,
-            **req.options,
+            demonstration, body=req.body, axes=axes, seed=req.seed, sensor=seen,
+            progress=req.progress, **req.options,
         )  # fmt: skip
+        table.info["sensor"] = record
     kin = table.kinematic  # a demonstration no candidate resembles must say so (issue 26)
     if (reach := outside_reach(kin.apex, kin.hit, kin.mu, kin.sd)) is not None:
         warnings.warn(reach, UserWarning, stacklevel=4)
@@ -276,6 +281,8 @@ def body_table_inputs(spec: GoalModel, req: Request) -> ModelInputs:
             raise ValueError(f"a {kind} has only the latent axis G")
         prior = prior.get("G")
     table = req.table
+    if req.sensor not in (None, "estimate"):
+        raise ValueError("sensor= applies to a pendulum's angle; use sensor=None here")
     if table is None:
         table = build_body_table(req.demonstration, body, goals=grid, seed=req.seed, **req.options)
     elif list(table.axes) != ["G"]:
@@ -393,7 +400,10 @@ def observables(traj: Trajectory) -> dict[str, np.ndarray]:
 
 
 def _pendulum_predictive(demo: Trajectory, table: LikelihoodTable, body: Pendulum):
-    """``(draws, seed) -> {name: (n, ...)}``: simulated observables at latent draws."""
+    """``(draws, seed) -> {name: (n, ...)}``: simulated observables at latent draws,
+    recorded through the demonstration's sensor as it was."""
+    rec = table.info.get("sensor") or {}
+    sensor = Sensor(demo.dt, rec.get("noise_sd", 0.0), rec.get("quantisation", 0.0))
 
     def predict(draws: Mapping[str, np.ndarray], seed: int) -> dict[str, np.ndarray]:
         n = len(next(iter(draws.values())))
@@ -405,11 +415,12 @@ def _pendulum_predictive(demo: Trajectory, table: LikelihoodTable, body: Pendulu
             body.replace(**params) if params else body,
             EnergyController(torch.as_tensor(np.asarray(draws["G"]), dtype=DTYPE)),
             duration=demo.num_steps * demo.dt,
-            dt=demo.dt,
+            dt=sensor.integration_step(),
             num_trials=1,
             seed=seed,
             backend=DEFAULT_BACKEND,
         )
+        sims = sensor.observe(sims, seed=seed)
         return {
             **_count_variables(counts),
             **{k: v.reshape(n, 1) for k, v in observables(sims).items()},

@@ -204,6 +204,7 @@ def pendulum_candidates(
     duration: float,
     transient: float,
     backend: str = "numba",
+    sensor: Any = None,
 ) -> tuple[Trajectory, dict[str, Any]]:
     """The imitator's candidates under the pendulum's measures (common random numbers).
 
@@ -216,6 +217,9 @@ def pendulum_candidates(
         goals: ``(B,)`` goals of the flattened grid.
         measures: The measures that apply (:func:`body_measures`).
         num_trials, seed, duration, transient, backend: As the table's.
+        sensor: The demonstration's sensor (:class:`~goalbayes.sim.sensor.Sensor` at its
+            interval) or ``None``: the candidates are simulated at its integration step and
+            observed through it (in natural time, its noise and quantisation only).
 
     Returns:
         The candidates ``(B, num_trials, T)`` and ``{"noise_factor", "sample_step",
@@ -262,12 +266,16 @@ def pendulum_candidates(
         seed=seed,
         duration=duration,
         transient=transient,
-        dt=dt,
+        dt=dt if sensor is None else sensor.integration_step(),
         common_random_numbers=True,
         backend=backend,
     )
     if step is not None:
         cand = natural_time(cand, step, n)
+        if sensor is not None:  # already sampled as the demonstration: noise, rounding
+            sensor = dataclasses.replace(sensor, interval=float(cand.dt))
+    if sensor is not None:
+        cand = sensor.observe(cand, seed=seed)  # what the demonstration's sensor records
     return cand, {"noise_factor": factor, "sample_step": step, "duration": float(duration)}
 
 
@@ -373,6 +381,7 @@ def imitate_pendulum(
     duration: float,
     transient: float,
     backend: str = "numba",
+    sensor: Any = None,
 ) -> tuple[Trajectory, DoFLikelihood, Invariance]:
     """The pendulum table's candidates and alphabet (:func:`goalbayes.models.goal_table
     .build_likelihood_table`'s one call).
@@ -397,7 +406,7 @@ def imitate_pendulum(
     )
     cand, plan = pendulum_candidates(
         demonstration, body, goals, measures, num_trials=num_trials, seed=seed,
-        duration=duration, transient=transient, backend=backend,
+        duration=duration, transient=transient, backend=backend, sensor=sensor,
     )  # fmt: skip
     alphabet = "given" if given_likelihood else "demonstration"
     if "alphabet" in measures and not given_likelihood:
