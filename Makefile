@@ -18,7 +18,7 @@ $(VENV)/.stamp-base: pyproject.toml $(CONSTRAINTS) | $(BIN)/python
 
 # Runtime + tests + lint + cross-checks + dask.
 $(VENV)/.stamp-dev: $(VENV)/.stamp-base
-	$(PIP) install --quiet -c $(CONSTRAINTS) -e '.[test,dev,crosscheck,dask]'
+	$(PIP) install --quiet -c $(CONSTRAINTS) -e '.[test,dev,crosscheck,dask,peers]'
 	touch $@
 
 demo: $(VENV)/.stamp-base

@@ -41,6 +41,9 @@ EXPERIMENTS: dict[str, str] = {
         "Arm Simulation I: recognising goal-failed vs goal-achieved reaches by feature"
     ),
     "arm_completion": "Arm Simulation II: DoF-dynamics likelihood and P(goal beyond the wall)",
+    "peer_comparison": (
+        "goalbayes vs sbi's NPE, NLE and rejection ABC: calibration, side answer, cost"
+    ),
 }
 
 
@@ -53,6 +56,7 @@ REPRODUCE: tuple[str, ...] = (
     "model_comparison",
     "arm_recognition",
     "arm_completion",
+    "peer_comparison",
 )
 
 
