@@ -55,6 +55,7 @@ PAPER = (
 METHODS = ("dof", "npe", "npe_embed", "nle", "abc")
 CONDITIONS = {"same": (1.0, 1.0), "noisy": (1.0, 1.0), "mass4": (4.0, 1.0), "length2": (1.0, 2.0)}
 KINDS = ("goal_failed", "goal_achieved")
+AMORTISED = ("npe", "npe_embed", "abc")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,6 +72,7 @@ class Config(GoalTableConfig):
         big_budget_methods: Methods also run at the budgets after the first.
         w1_demos: Demonstrations per barrier, condition and kind run with a second
             simulation seed (Wasserstein-1 between the two posteriors; >= 0).
+        w1_conditions: The conditions whose first ``w1_demos`` demonstrations get it.
         max_num_epochs: Most training epochs of sbi's networks (>= 1).
         abc_quantile: Accepted fraction of rejection ABC (in (0, 1)).
     """
@@ -86,8 +88,8 @@ class Config(GoalTableConfig):
         "candidate_duration": 25.0,
         "goal_step": 0.3,
         "num_trials": 2,
-        "budgets": (60,),
-        "max_num_epochs": 3,
+        "budgets": (40,),
+        "max_num_epochs": 2,
         "w1_demos": 1,
     }
 
@@ -100,7 +102,8 @@ class Config(GoalTableConfig):
     budgets: tuple[int, ...] = (400, 4000)
     big_budget_methods: tuple[str, ...] = ("npe", "abc")
     w1_demos: int = 1
-    max_num_epochs: int = 100
+    w1_conditions: tuple[str, ...] = ("same",)
+    max_num_epochs: int = 30
     abc_quantile: float = 0.1
 
     def validate(self) -> None:
@@ -158,8 +161,6 @@ def main(config: Config, run: RunDir) -> dict:
 
     settings = config.peer_settings()
     rows: list[dict[str, Any]] = []
-    trained: dict[tuple, float] = {}  # (method, budget, body, seed) -> training CPU s
-    answered: dict[tuple, int] = {}
     rng = np.random.default_rng(child_seed(config.seed, "pit"))
     demos = [
         (tm, cond, kind, i)
@@ -184,7 +185,7 @@ def main(config: Config, run: RunDir) -> dict:
         u = float(rng.uniform())
         for method, budget in _runs(config):
             posts = []
-            seeds = [0, 1] if i < config.w1_demos else [0]
+            seeds = [0, 1] if i < config.w1_demos and cond in config.w1_conditions else [0]
             for s in seeds:
                 sseed = child_seed(
                     config.seed, "sims", method, budget, f"{tm:.6f}", mass, length, s
@@ -202,10 +203,6 @@ def main(config: Config, run: RunDir) -> dict:
                         seed=sseed % (2**32), settings=settings, cache=run.cache,
                     )  # fmt: skip
                     cpu = float(post.settings["posterior_cpu_seconds"])
-                    key = (method, budget, tm, mass, length, s)
-                    if method != "nle":
-                        trained.setdefault(key, float(post.settings["train_cpu_seconds"]))
-                        answered[key] = answered.get(key, 0) + 1
                     train = float(post.settings.get("train_cpu_seconds", 0.0))
                 posts.append((post, cpu, train))
             post, cpu, train = posts[0]
@@ -219,6 +216,8 @@ def main(config: Config, run: RunDir) -> dict:
                 "pit": _pit(post, truth, u), "log_score": float(np.log(max(mass_at, 1e-300))),
                 "brier": (p_inf - float(kind == "goal_failed")) ** 2, "mean": post.mean(),
                 "cpu_posterior": cpu, "cpu_train": train,
+                "network": f"{method}/{budget}/{tm:.6f}/{mass:g}/{length:g}"
+                if method in AMORTISED else None,
             }  # fmt: skip
             if len(posts) > 1:
                 other = posts[1][0]
@@ -230,7 +229,7 @@ def main(config: Config, run: RunDir) -> dict:
             rows.append(row)
         run.write_json("rows.json", rows)  # partial results survive an interrupted run
 
-    table = _table(rows, config, trained, answered)
+    table = summary_table(rows, config)
     header = list(table[0])
     run.write_table("peer_comparison.csv", header, [[r[k] for k in header] for r in table])
     run.write_table("peer_comparison.md", header, [[_fmt(r[k]) for k in header] for r in table])
@@ -275,7 +274,13 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _table(rows, config: Config, trained, answered) -> list[dict[str, Any]]:
+def summary_table(rows: list[dict[str, Any]], config: Config) -> list[dict[str, Any]]:
+    """One row per method and budget (the metrics of the module docstring) from the
+    per-demonstration rows (``rows.json``; the rows of several runs may be concatenated).
+
+    An amortised network's training CPU seconds are those of its first (seed-0) use; the
+    per-demonstration cost spreads them over the demonstrations that network answered.
+    """
     from scipy.stats import binomtest
 
     from goalbayes.diagnostics import sbc_uniformity
@@ -292,9 +297,12 @@ def _table(rows, config: Config, trained, answered) -> list[dict[str, Any]]:
 
         k = sum(r["passed"] for r in rs)
         ci = binomtest(k, len(rs)).proportion_ci(method="wilson")
-        keys = [kk for kk in trained if kk[0] == method and kk[1] == budget]
-        train_total = sum(trained[kk] for kk in keys)
-        n_answered = sum(answered[kk] for kk in keys)
+        nets: dict[str, list[float]] = {}
+        for r in rs:
+            if r["network"] is not None:
+                nets.setdefault(r["network"], []).append(r["cpu_train"])
+        train_total = sum(max(v) for v in nets.values())
+        n_answered = sum(len(v) for v in nets.values())
         post_cpu = float(np.mean([r["cpu_posterior"] for r in rs]))
         w1 = [r["w1"] for r in rs if "w1" in r]
         ranks = np.minimum((pit * 5).astype(int), 4)
@@ -313,7 +321,7 @@ def _table(rows, config: Config, trained, answered) -> list[dict[str, Any]]:
             "rank_p": float(sbc_uniformity(ranks, 5, 5)["p_value"]),
             "w1_seeds": float(np.mean(w1)) if w1 else float("nan"),
             "cpu_posterior": post_cpu,
-            "cpu_train": train_total / max(len(keys), 1),
+            "cpu_train": train_total / max(len(nets), 1),
             "cpu_per_demo": post_cpu + train_total / max(n_answered, 1),
         })  # fmt: skip
     return out

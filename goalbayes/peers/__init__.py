@@ -33,7 +33,7 @@ import numpy as np
 
 from goalbayes._validation import check_choice, check_int
 from goalbayes.inference import GoalPosterior
-from goalbayes.peers._core import PeerSettings, check_prior, goal_grid, grid_posterior
+from goalbayes.peers._core import PeerSettings, check_prior, goal_grid, grid_posterior, seeded
 from goalbayes.peers.summaries import angles, downsampled_series, fixed_summary, simulate_bank
 from goalbayes.sim import Pendulum, Trajectory, one_trial
 
@@ -121,9 +121,15 @@ class AmortisedPeer:
 
     def posterior(self, demo: Trajectory, grid: Any = None) -> GoalPosterior:
         """The posterior over G of one demonstration (no simulation, no training)."""
+        start = time.process_time()
+        with seeded(self.seed):  # sbi may draw from torch's generator: keep the caller's
+            post = self._posterior(demo, grid)
+        post.settings["posterior_cpu_seconds"] = time.process_time() - start
+        return post
+
+    def _posterior(self, demo: Trajectory, grid: Any) -> GoalPosterior:
         from goalbayes.peers import abc, npe
 
-        start = time.process_time()
         x_o = self.statistic(demo)
         tm = float(self.body.theta_min)
         g = goal_grid(grid, self.prior, tm)
@@ -134,12 +140,10 @@ class AmortisedPeer:
         else:
             lp = npe.log_posterior(self.estimator, _box_prior(*self.prior), g, x_o)
             extra = {}
-        post = grid_posterior(
+        return grid_posterior(
             g, lp, log_lik=lp[:, None], method=self.method, theta_min=tm,
             settings=self._settings() | extra, observed={"summary": x_o[None]},
         )  # fmt: skip
-        post.settings["posterior_cpu_seconds"] = time.process_time() - start
-        return post
 
     def _settings(self) -> dict[str, Any]:
         return {
@@ -227,8 +231,22 @@ def train(
     from goalbayes.workflow.config import config_hash
 
     key = config_hash(fields)
-    if key in _MEMO:
-        return _MEMO[key]
+    if key not in _MEMO:
+        with seeded(seed):
+            peer = _train(
+                method, body, (lo, hi), n, seed, num_steps, float(dt), settings, cache, fields
+            )
+        if len(_MEMO) >= _MEMO_SIZE:
+            _MEMO.pop(next(iter(_MEMO)))
+        _MEMO[key] = peer
+    return _MEMO[key]
+
+
+def _train(
+    method: str, body: Pendulum, prior: tuple[float, float], n: int, seed: int, num_steps: int,
+    dt: float, settings: PeerSettings, cache: Any, fields: dict[str, Any],
+) -> AmortisedPeer:  # fmt: skip
+    lo, hi = prior
     start = time.process_time()
     goals = _bank_goals(lo, hi, n, seed)
     bank = simulate_bank(
@@ -257,14 +275,10 @@ def train(
             goals, x, stored["state"], embed=embed, settings=settings, seed=seed
         )
         record = {"epochs": int(stored["epochs"])}
-    peer = AmortisedPeer(
+    return AmortisedPeer(
         method, body, (lo, hi), n, seed, num_steps, float(dt), settings, goals, x, est,
         time.process_time() - start, record, hit,
     )  # fmt: skip
-    if len(_MEMO) >= _MEMO_SIZE:
-        _MEMO.pop(next(iter(_MEMO)))
-    _MEMO[key] = peer
-    return peer
 
 
 def _code_digest() -> str:
@@ -328,7 +342,8 @@ def infer(
             num_simulations=n, seed=seed, settings=settings, cache=cache,
         )  # fmt: skip
         return peer.posterior(demo, grid)
-    return _nle(demo, body, (lo, hi), grid, n, seed, settings)
+    with seeded(seed):
+        return _nle(demo, body, (lo, hi), grid, n, seed, settings)
 
 
 def _nle(
