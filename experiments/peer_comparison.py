@@ -73,24 +73,30 @@ class Config(GoalTableConfig):
         w1_demos: Demonstrations per barrier, condition and kind run with a second
             simulation seed (Wasserstein-1 between the two posteriors; >= 0).
         w1_conditions: The conditions whose first ``w1_demos`` demonstrations get it.
+        w1_methods: The methods that get it.
+        restricted_methods: Methods run only in ``restricted_conditions`` (CPU budget: the
+            per-demonstration NLE and the embedding network cost the most).
+        restricted_conditions: See ``restricted_methods``.
         max_num_epochs: Most training epochs of sbi's networks (>= 1).
         abc_quantile: Accepted fraction of rejection ABC (in (0, 1)).
     """
 
     # Smoke-only settings (seconds-long CI runs, no reported number): short movements,
-    # 2 candidates per goal, K 10, a coarse grid, 3 training epochs, 60 simulations.
+    # 2 candidates per goal, K 10, M <= 3, a coarse grid, 2 training epochs, 30 simulations.
     SMOKE = {
         "n_neighbors": 10,
         "theta_mins": (math.pi / 8,),
         "conditions": ("same",),
-        "duration": 25.0,
+        "max_components": 3,
+        "duration": 15.0,
         "transient": 5.0,
-        "candidate_duration": 25.0,
+        "candidate_duration": 15.0,
         "goal_step": 0.3,
         "num_trials": 2,
-        "budgets": (40,),
+        "budgets": (30,),
         "max_num_epochs": 2,
         "w1_demos": 1,
+        "w1_methods": ("npe", "abc"),
     }
 
     seed: int = 14000
@@ -103,6 +109,9 @@ class Config(GoalTableConfig):
     big_budget_methods: tuple[str, ...] = ("npe", "abc")
     w1_demos: int = 1
     w1_conditions: tuple[str, ...] = ("same",)
+    w1_methods: tuple[str, ...] = METHODS
+    restricted_methods: tuple[str, ...] = ()
+    restricted_conditions: tuple[str, ...] = ("same",)
     max_num_epochs: int = 30
     abc_quantile: float = 0.1
 
@@ -133,7 +142,13 @@ class Config(GoalTableConfig):
         )  # fmt: skip
 
 
-def _runs(config: Config) -> list[tuple[str, int]]:
+def _runs(config: Config, condition: str | None = None) -> list[tuple[str, int]]:
+    """``(method, budget)`` pairs run (in ``condition``, if given)."""
+    if condition is not None:
+        out = _runs(config)
+        if condition in config.restricted_conditions:
+            return out
+        return [(m, b) for m, b in out if m not in config.restricted_methods]
     first = config.budgets[0]
     out = [(m, first) for m in config.methods]
     out += [
@@ -183,9 +198,12 @@ def main(config: Config, run: RunDir) -> dict:
         imitator = cfg.demo_body().replace(mass=mass, length=length)
         grid = with_barrier(cfg.goals, tm)
         u = float(rng.uniform())
-        for method, budget in _runs(config):
+        for method, budget in _runs(config, cond):
             posts = []
-            seeds = [0, 1] if i < config.w1_demos and cond in config.w1_conditions else [0]
+            w1 = (
+                i < config.w1_demos and cond in config.w1_conditions and method in config.w1_methods
+            )
+            seeds = [0, 1] if w1 else [0]
             for s in seeds:
                 sseed = child_seed(
                     config.seed, "sims", method, budget, f"{tm:.6f}", mass, length, s
@@ -201,6 +219,7 @@ def main(config: Config, run: RunDir) -> dict:
                     post = peers.infer(
                         demo, method, body=imitator, grid=grid, num_simulations=budget,
                         seed=sseed % (2**32), settings=settings, cache=run.cache,
+                        symbols=config.method(),
                     )  # fmt: skip
                     cpu = float(post.settings["posterior_cpu_seconds"])
                     train = float(post.settings.get("train_cpu_seconds", 0.0))
@@ -288,6 +307,8 @@ def summary_table(rows: list[dict[str, Any]], config: Config) -> list[dict[str, 
     out = []
     for method, budget in _runs(config):
         rs = [r for r in rows if r["method"] == method and r["budget_label"] == budget]
+        if not rs:
+            continue
         pit = np.array([r["pit"] for r in rs])
         side = np.array([r["kind"] == "goal_failed" for r in rs])
 

@@ -301,6 +301,7 @@ def infer(
     settings: PeerSettings | None = None,
     cache: Any = None,
     trial: int | None = None,
+    symbols: Any = None,
 ) -> GoalPosterior:
     """Posterior over the goal G of a demonstration from a simulation-based-inference peer.
 
@@ -320,6 +321,8 @@ def infer(
         cache: Optional :class:`goalbayes.workflow.cache.Cache` for the amortised peers'
             trained weights.
         trial: Which trial of a multi-trial demonstration to use.
+        symbols: NLE: the :class:`~goalbayes.symbols.MethodConfig` of the demonstration's
+            alphabet (``None``: the shared :data:`goalbayes.symbols.DEFAULT`).
 
     Returns:
         A grid :class:`~goalbayes.inference.GoalPosterior` over G; ``prob_infeasible()``
@@ -343,22 +346,25 @@ def infer(
         )  # fmt: skip
         return peer.posterior(demo, grid)
     with seeded(seed):
-        return _nle(demo, body, (lo, hi), grid, n, seed, settings)
+        return _nle(demo, body, (lo, hi), grid, n, seed, settings, symbols)
 
 
 def _nle(
     demo: Trajectory, body: Pendulum, prior: tuple[float, float], grid: Any, n: int, seed: int,
-    settings: PeerSettings,
+    settings: PeerSettings, symbols: Any,
 ) -> GoalPosterior:  # fmt: skip
     from goalbayes.peers import nle
     from goalbayes.symbols.likelihood import DoFLikelihood
-    from goalbayes.symbols.method import DEFAULT
+    from goalbayes.symbols.method import DEFAULT, MethodConfig
 
     _sbi()
     start = time.process_time()
     tm = float(body.theta_min)
     g = goal_grid(grid, prior, tm)
-    lik = DoFLikelihood.fit(demo, method=DEFAULT, random_state=0)
+    symbols = DEFAULT if symbols is None else symbols
+    if not isinstance(symbols, MethodConfig):
+        raise ValueError(f"symbols must be a goalbayes.symbols.MethodConfig, got {symbols!r}")
+    lik = DoFLikelihood.fit(demo, method=symbols, random_state=0)
     goals = _bank_goals(*prior, n, seed)
     bank = simulate_bank(
         body, goals, num_steps=demo.num_steps, dt=demo.dt, transient=settings.transient,
