@@ -39,10 +39,12 @@ import math
 import sys
 import time
 from collections.abc import Mapping
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 
+from goalbayes._validation import each, interval, subset_of
 from goalbayes.models.settings import GoalTableConfig
 from goalbayes.workflow import ConfigError, RunDir, child_seed, report, script_main
 
@@ -99,6 +101,23 @@ class Config(GoalTableConfig):
         "w1_methods": ("npe", "abc"),
     }
 
+    _parameter_constraints = {
+        "theta_mins": each(interval(Real, 0, math.pi, closed="neither")),
+        "conditions": subset_of(*CONDITIONS),
+        "demos_per_kind": interval(Integral, 1, None, closed="left"),
+        "sensor_sd": interval(Real, 0, None, closed="left"),
+        "methods": subset_of(*METHODS),
+        "budgets": each(interval(Integral, 20, None, closed="left")),
+        "big_budget_methods": subset_of(*METHODS),
+        "w1_demos": interval(Integral, 0, None, closed="left"),
+        "w1_conditions": subset_of(*CONDITIONS),
+        "w1_methods": subset_of(*METHODS),
+        "restricted_methods": subset_of(*METHODS),
+        "restricted_conditions": subset_of(*CONDITIONS),
+        "max_num_epochs": interval(Integral, 1, None, closed="left"),
+        "abc_quantile": interval(Real, 0, 1, closed="neither"),
+    }
+
     seed: int = 14000
     theta_mins: tuple[float, ...] = (math.pi / 8, math.pi / 6)
     conditions: tuple[str, ...] = ("same", "noisy", "mass4", "length2")
@@ -109,29 +128,17 @@ class Config(GoalTableConfig):
     big_budget_methods: tuple[str, ...] = ("npe", "abc")
     w1_demos: int = 1
     w1_conditions: tuple[str, ...] = ("same",)
-    w1_methods: tuple[str, ...] = METHODS
-    restricted_methods: tuple[str, ...] = ()
+    w1_methods: tuple[str, ...] = ("dof", "npe", "abc")
+    restricted_methods: tuple[str, ...] = ("nle", "npe_embed")
     restricted_conditions: tuple[str, ...] = ("same",)
     max_num_epochs: int = 30
     abc_quantile: float = 0.1
 
     def validate(self) -> None:
         super().validate()
-        if not self.theta_mins or not all(0 < t < math.pi for t in self.theta_mins):
-            raise ConfigError(f"theta_mins must be non-empty, each in (0, pi): {self.theta_mins}")
-        bad = sorted(set(self.conditions) - set(CONDITIONS)) + sorted(
-            set(self.methods) - set(METHODS)
-        )
-        if bad or not self.conditions or not self.methods:
-            raise ConfigError(
-                f"unknown or empty conditions/methods {bad}; use {CONDITIONS}, {METHODS}"
-            )
-        if not self.budgets or any(b < 20 for b in self.budgets):
-            raise ConfigError(f"budgets must be non-empty, each >= 20, got {self.budgets}")
-        if self.demos_per_kind < 1 or self.w1_demos < 0 or self.max_num_epochs < 1:
-            raise ConfigError("need demos_per_kind >= 1, w1_demos >= 0, max_num_epochs >= 1")
-        if self.sensor_sd < 0 or not 0 < self.abc_quantile < 1:
-            raise ConfigError("need sensor_sd >= 0 and abc_quantile in (0, 1)")
+        for name in ("theta_mins", "conditions", "methods", "budgets"):
+            if not getattr(self, name):
+                raise ConfigError(f"{name} must not be empty")
 
     def peer_settings(self):
         from goalbayes.peers import PeerSettings

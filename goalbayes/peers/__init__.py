@@ -33,7 +33,14 @@ import numpy as np
 
 from goalbayes._validation import check_choice, check_int
 from goalbayes.inference import GoalPosterior
-from goalbayes.peers._core import PeerSettings, check_prior, goal_grid, grid_posterior, seeded
+from goalbayes.peers._core import (
+    PeerSettings,
+    check_prior,
+    goal_grid,
+    grid_posterior,
+    seeded,
+    with_settings,
+)
 from goalbayes.peers.summaries import angles, downsampled_series, fixed_summary, simulate_bank
 from goalbayes.sim import Pendulum, Trajectory, one_trial
 
@@ -124,8 +131,7 @@ class AmortisedPeer:
         start = time.process_time()
         with seeded(self.seed):  # sbi may draw from torch's generator: keep the caller's
             post = self._posterior(demo, grid)
-        post.settings["posterior_cpu_seconds"] = time.process_time() - start
-        return post
+        return with_settings(post, posterior_cpu_seconds=time.process_time() - start)
 
     def _posterior(self, demo: Trajectory, grid: Any) -> GoalPosterior:
         from goalbayes.peers import abc, npe
@@ -383,5 +389,4 @@ def _nle(
         | {f"body_{k}": v for k, v in _body_key(body).items()},
         observed={"summary": demo_counts[None]},
     )  # fmt: skip
-    post.settings["posterior_cpu_seconds"] = time.process_time() - start
-    return post
+    return with_settings(post, posterior_cpu_seconds=time.process_time() - start)

@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes.inference import GoalPosterior
+from goalbayes.inference import EngineResult, GoalPosterior
 
-__all__ = ["PeerSettings", "check_prior", "goal_grid", "grid_posterior", "seeded"]
+__all__ = ["PeerSettings", "check_prior", "goal_grid", "grid_posterior", "seeded", "with_settings"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,21 +150,28 @@ def grid_posterior(
     if not np.isfinite(lp).any():
         raise ValueError(f"the {method} posterior is zero on every grid point")
     lp = np.where(np.isfinite(lp), lp, -np.inf)
-    w = np.exp(lp - lp.max())
-    post = GoalPosterior(
+    result = EngineResult(
         values={"G": grid},
-        weights=w,
+        weights=np.exp(lp - lp.max()),
         log_lik=np.where(np.isfinite(log_lik), log_lik, -1e300),
+        site_log_lik={},
         prior_values={"G": grid},
         prior_weights=np.ones(len(grid)),
         engine="grid",
         target="G",
     )
-    post.constant_data["grid_G"] = np.asarray(grid)
-    post.settings.update({"model": method, "observation_site": "summary", **settings})
-    post.infeasible = lambda v: np.asarray(v["G"]) < theta_min - 1e-9
-    post.observed = {k: np.asarray(v) for k, v in observed.items()}
-    return post
+    return GoalPosterior.from_engine(
+        result,
+        observed={k: np.asarray(v) for k, v in observed.items()},
+        infeasible=lambda v: np.asarray(v["G"]) < theta_min - 1e-9,
+        settings={"model": method, "observation_site": "summary", **settings},
+        constant_data={"grid_G": np.asarray(grid)},
+    )
+
+
+def with_settings(post: GoalPosterior, **settings: Any) -> GoalPosterior:
+    """The posterior with ``settings`` added (a new frozen posterior)."""
+    return dataclasses.replace(post, settings={**post.settings, **settings})
 
 
 def state_arrays(module: torch.nn.Module) -> dict[str, np.ndarray]:
