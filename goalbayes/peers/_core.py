@@ -174,6 +174,28 @@ def with_settings(post: GoalPosterior, **settings: Any) -> GoalPosterior:
     return dataclasses.replace(post, settings={**post.settings, **settings})
 
 
+class NullTracker:
+    """An sbi training tracker that records nothing (sbi's default writes TensorBoard logs
+    into ``./sbi-logs`` of the working directory: a peer writes no file)."""
+
+    log_dir = None
+
+    def log_metric(self, name: str, value: float, step: int | None = None) -> None:
+        pass
+
+    def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
+        pass
+
+    def log_params(self, params: Mapping[str, Any]) -> None:
+        pass
+
+    def add_figure(self, name: str, figure: Any, step: int | None = None) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+
 def state_arrays(module: torch.nn.Module) -> dict[str, np.ndarray]:
     """A module's state as plain arrays (stored by the pickle-free cache)."""
     return {k: v.detach().cpu().numpy().copy() for k, v in module.state_dict().items()}

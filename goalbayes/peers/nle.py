@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes.peers._core import PeerSettings, seeded
+from goalbayes.peers._core import NullTracker, PeerSettings, seeded
 
 __all__ = ["log_frequencies", "principal_axes", "train_and_score"]
 
@@ -83,7 +83,10 @@ def train_and_score(
             hidden_features=settings.hidden_features,
             num_transforms=settings.num_transforms,
         )
-        inference = NLE(prior=prior, density_estimator=builder, show_progress_bars=False)
+        inference = NLE(
+            prior=prior, density_estimator=builder, show_progress_bars=False,
+            tracker=NullTracker(),
+        )  # fmt: skip
         inference.append_simulations(theta, xt)
         est = inference.train(
             training_batch_size=settings.training_batch_size,

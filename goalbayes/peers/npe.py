@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes.peers._core import PeerSettings, load_arrays, seeded, state_arrays
+from goalbayes.peers._core import NullTracker, PeerSettings, load_arrays, seeded, state_arrays
 
 __all__ = ["build_estimator", "log_posterior", "train"]
 
@@ -69,6 +69,7 @@ def train(
             prior=prior,
             density_estimator=_builder(embed, xt.shape[-1], settings),
             show_progress_bars=False,
+            tracker=NullTracker(),
         )
         inference.append_simulations(theta, xt)
         est = inference.train(

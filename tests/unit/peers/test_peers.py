@@ -51,7 +51,8 @@ def test_fixed_summary_counts_barrier_hits():
 
 
 @pytest.mark.parametrize("method", ["npe", "abc"])
-def test_same_seed_same_numbers(demo, method):
+def test_same_seed_same_numbers(demo, method, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # sbi's default tracker would write ./sbi-logs
     state = torch.random.get_rng_state()
     kw = dict(num_simulations=40, seed=3, settings=TINY)
     a = peers.infer(demo, method, **kw)
@@ -61,6 +62,7 @@ def test_same_seed_same_numbers(demo, method):
     assert torch.equal(torch.random.get_rng_state(), state)  # caller's generator untouched
     assert -1e-12 <= a.prob_infeasible() <= 1 + 1e-12 and a.settings["model"] == method
     assert a.summary().shape[0] == 1
+    assert not list(tmp_path.iterdir())  # training wrote no file
 
 
 def test_trained_weights_round_trip_through_the_cache(demo, tmp_path: Path):
