@@ -15,9 +15,16 @@ from goalbayes.workflow.config import load_config
 
 
 def main(dirs: list[str]) -> None:
-    rows, config = [], None
+    rows, config, seen = [], None, set()
     for d in dirs:
-        rows += json.loads((Path(d) / "rows.json").read_text())
+        path = Path(d) / "rows.json"
+        if not path.exists():
+            continue
+        for r in json.loads(path.read_text()):  # a demonstration run twice counts once
+            key = (r["theta_min"], r["condition"], r["kind"], r["demo"], r["method"], r["budget"])
+            if key not in seen:
+                seen.add(key)
+                rows.append(r)
         if config is None:
             config = load_config(Config, Path(d).with_suffix(".toml"))
     table = summary_table(rows, config)
