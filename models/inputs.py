@@ -11,13 +11,15 @@ two. Builders here: the pendulum's likelihood table (:func:`pendulum_table_input
 body's cycle table (:func:`body_table_inputs`) and a user's program
 (:func:`user_program_inputs`); the IRL model's is in :mod:`goalbayes.models.irl`.
 
-:class:`InfeasibleGoals` is the one infeasible-region predicate of every model.
+Every builder declares the infeasible region with
+:class:`~goalbayes.inference.InfeasibleGoals`, the one predicate of every model.
 
 Pure: no I/O; imports only the engine.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -28,6 +30,7 @@ import torch
 from pyro.infer import Predictive
 
 from goalbayes._validation import check_int
+from goalbayes.inference import InfeasibleGoals
 from goalbayes.models.body_table import build_body_table
 from goalbayes.models.goal_table import (
     BODY_AXES,
@@ -35,17 +38,19 @@ from goalbayes.models.goal_table import (
     build_likelihood_table,
     default_goal_grid,
 )
-from goalbayes.models.priors import check_prior, grid_prior_probs, support_bounds
+from goalbayes.models.priors import as_pyro, check_prior, grid_prior_probs, support_bounds
 from goalbayes.models.programs import goal_model_grid
+from goalbayes.names import DEFAULT_BACKEND
 from goalbayes.sim import EnergyController, Pendulum, Trajectory, simulate, wrap_angle
 from goalbayes.sim import energy as pendulum_energy
+from goalbayes.sim.io import outside_reach
 
 if TYPE_CHECKING:
     from goalbayes.models.registry import GoalModel
 
 __all__ = [
-    "InfeasibleGoals",
     "ModelInputs",
+    "bracket_support",
     "Request",
     "body_table_inputs",
     "goal_axes",
@@ -69,6 +74,7 @@ class Request:
         body: The imitator's body; ``None``: the demonstration's own.
         prior, grid, table, seed, engine, refine: As in ``infer_goal``.
         options: ``infer_goal``'s further keywords (the table's, or the program's).
+        progress: Progress bars of the table build (``None``: on a terminal).
     """
 
     demonstration: Any
@@ -80,6 +86,7 @@ class Request:
     engine: str
     refine: int | None
     options: Mapping[str, Any] = field(default_factory=dict)
+    progress: bool | None = None
 
     def refuse(self, model: str, *names: str) -> None:
         """Raise if any of these arguments was given (the model does not take them)."""
@@ -111,29 +118,6 @@ class ModelInputs:
     constant_data: Mapping[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class InfeasibleGoals:
-    """The atoms whose goal the body cannot attain: the one infeasible-region predicate.
-
-    For a :class:`~goalbayes.sim.Pendulum`, ``G < theta_min`` (strict, to 1e-9: a grid
-    point at the barrier is feasible), with the atom's own ``theta_min`` when it is a
-    latent axis; for any other :class:`~goalbayes.sim.Body`, :meth:`Body.is_infeasible`.
-
-    Attributes:
-        body: The imitator's body.
-    """
-
-    body: Any
-
-    def __call__(self, values: Mapping[str, np.ndarray]) -> np.ndarray:
-        """``name -> (S,)`` atom values -> ``(S,)`` bool."""
-        if isinstance(self.body, Pendulum):
-            tm = np.asarray(values.get("theta_min", float(self.body.theta_min)))
-            return np.asarray(values["G"]) < tm - 1e-9
-        goals = torch.as_tensor(np.asarray(values["G"], dtype=np.float64))
-        return np.asarray(self.body.is_infeasible(goals), dtype=bool)
-
-
 # --------------------------------------------------------------------------- grids
 def goal_axes(grid: Any, prior_g: Any) -> dict[str, np.ndarray]:
     """``name -> grid``: the given grid(s), or the default goal grid restricted to the
@@ -149,14 +133,28 @@ def goal_axes(grid: Any, prior_g: Any) -> dict[str, np.ndarray]:
         and isinstance(prior_g, torch.distributions.Distribution)
         and not isinstance(prior_g, torch.distributions.Categorical)
     ):
-        lo, hi = support_bounds(prior_g)
-        g = axes["G"]
-        keep = (g >= (-np.inf if lo is None else lo) - 1e-9) & (
-            g <= (np.inf if hi is None else hi) + 1e-9
-        )
-        if keep.any():
-            axes["G"] = axes["G"][keep]
+        axes["G"] = bracket_support(axes["G"], *support_bounds(as_pyro(prior_g)))
     return axes
+
+
+def bracket_support(grid: np.ndarray, lo: float | None, hi: float | None) -> np.ndarray:
+    """The smallest part of ``grid`` whose range holds the support ``[lo, hi]``: its points
+    inside, and the nearest point beyond an end that is not a grid point (float32 bounds
+    within 1e-6, so ``Uniform(0., 0.9)`` keeps G = 0.9), so the table of the sampling
+    engines covers the whole support."""
+    g = np.asarray(grid, dtype=np.float64)
+    tol = 1e-6 * max(1.0, float(np.ptp(g)) if g.size else 1.0)
+    lo = -np.inf if lo is None else lo
+    hi = np.inf if hi is None else hi
+    inside = np.flatnonzero((g >= lo - tol) & (g <= hi + tol))
+    if not inside.size:
+        return g
+    first, last = int(inside[0]), int(inside[-1])
+    if g[first] > lo + tol and first > 0:
+        first -= 1
+    if g[last] < hi - tol and last < len(g) - 1:
+        last += 1
+    return g[first : last + 1]
 
 
 def with_barrier(goals: np.ndarray, theta_min: float) -> np.ndarray:
@@ -227,8 +225,12 @@ def pendulum_table_inputs(spec: GoalModel, req: Request) -> ModelInputs:
             raise ValueError(f"a prior of {k} needs a grid for {k} (grid={{'{k}': ...}})")
     if table is None:
         table = build_likelihood_table(
-            demonstration, body=req.body, axes=axes, seed=req.seed, **req.options
-        )
+            demonstration, body=req.body, axes=axes, seed=req.seed, progress=req.progress,
+            **req.options,
+        )  # fmt: skip
+    kin = table.kinematic  # a demonstration no candidate resembles must say so (issue 26)
+    if (reach := outside_reach(kin.apex, kin.hit, kin.mu, kin.sd)) is not None:
+        warnings.warn(reach, UserWarning, stacklevel=4)
     refine = req.refine
     if refine is None:
         refine = spec.refine if req.engine == "grid" else 1
@@ -299,9 +301,64 @@ def user_program_inputs(spec: GoalModel, req: Request) -> ModelInputs:
     own priors and grid (see :func:`~goalbayes.models.goal.infer_goal`)."""
     req.refuse(spec.name, "prior", "grid", "table")
     body = req.demonstration.body if req.body is None else req.body
+    observed, predictive = _program_predictive(spec.program(req.engine), req.demonstration,
+                                               req.options)  # fmt: skip
     return ModelInputs(
-        args=(req.demonstration,), kwargs=dict(req.options), infeasible=InfeasibleGoals(body)
+        args=(req.demonstration,),
+        kwargs=dict(req.options),
+        observed=observed,
+        predictive=predictive,
+        infeasible=InfeasibleGoals(body),
     )
+
+
+def _program_predictive(program: Callable[..., Any], demonstration: Any, kwargs: Mapping):
+    """A user's program's observed sites and a predictive of them (``pyro.infer.Predictive``
+    on the program, conditioned on latent draws), for arviz' observed_data and predictive
+    groups. Enumerated latents are given as the index of their ``infer["values"]``;
+    ``pyro.factor`` sites (no distribution to draw from) are left out."""
+    import pyro.distributions as dist
+
+    with pyro.poutine.block():
+        trace = pyro.poutine.trace(program).get_trace(demonstration, **kwargs)
+    observed, grids = {}, {}
+    for name, site in trace.nodes.items():
+        if site["type"] != "sample":
+            continue
+        if site["is_observed"]:
+            if not isinstance(site["fn"], dist.Unit):
+                observed[name] = site["value"].detach().cpu().numpy()
+        elif site["infer"].get("values") is not None:
+            grids[name] = np.asarray(site["infer"]["values"], dtype=np.float64).reshape(-1)
+
+    def predict(draws: Mapping[str, np.ndarray], seed: int) -> dict[str, np.ndarray]:
+        samples = {}
+        for k, v in draws.items():
+            v = np.asarray(v)
+            if k in grids:  # the enumerated site samples the index of its grid value
+                samples[k] = torch.as_tensor(np.abs(grids[k][None] - v[:, None]).argmin(-1))
+            else:
+                samples[k] = torch.as_tensor(v, dtype=DTYPE)
+        out = None
+        for parallel in (True, False):  # vectorised if the program broadcasts, else a loop
+            pyro.set_rng_seed(seed)
+            pred = Predictive(
+                program, posterior_samples=samples, return_sites=list(observed), parallel=parallel
+            )
+            try:
+                out = pred(demonstration, **kwargs)
+                break
+            except (RuntimeError, ValueError, IndexError):
+                if not parallel:
+                    raise
+        n = len(next(iter(samples.values())))
+        return {
+            k: v.detach().cpu().numpy().reshape(n, *np.shape(observed[k]))
+            for k, v in out.items()
+            if k in observed
+        }
+
+    return observed, (predict if observed else None)
 
 
 # --------------------------------------------------------------------------- observables
@@ -347,7 +404,7 @@ def _pendulum_predictive(demo: Trajectory, table: LikelihoodTable, body: Pendulu
             dt=demo.dt,
             num_trials=1,
             seed=seed,
-            backend="numba",
+            backend=DEFAULT_BACKEND,
         )
         return {
             **_count_variables(counts),

@@ -4,12 +4,14 @@ TOML (docs/design.md §2).
 An experiment's config subclasses :class:`ExperimentConfig`. Its fields are checked against
 their type hints when it is built (``int`` -> ``float`` and ``list`` -> ``tuple`` coerced,
 a mapping -> a nested frozen dataclass, e.g. one TOML ``[[variants]]`` table per element of
-a ``tuple[Variant, ...]`` field), then by the subclass's :meth:`~ExperimentConfig.validate`.
-Every failure is a :class:`ConfigError` whose message names the key.
+a ``tuple[Variant, ...]`` field), then against the constraints its classes declare
+(``_parameter_constraints``), then by :meth:`~ExperimentConfig.validate` (the checks across
+fields). Every failure is a one-line :class:`ConfigError` whose message names the key and
+says what would work. A config's smoke variant is its classes' declared ``SMOKE`` values.
 
 A field's one-line description (shown by ``goalbayes config``) is its
 ``dataclasses.field(metadata={"doc": ...})`` or, failing that, its entry in the class's
-Google-style ``Attributes:`` docstring section.
+Google-style ``Attributes:`` docstring section (:mod:`goalbayes.workflow.fielddocs`).
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ import hashlib
 import json
 import math
 import os
-import re
 import tomllib
 import types
 import typing
@@ -30,12 +31,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from goalbayes._files import read_text_file
 from goalbayes._validation import interval, one_of, validate_params
 from goalbayes.names import BACKENDS, DEFAULT_BACKEND
+from goalbayes.workflow.fielddocs import field_docs
 from goalbayes.workflow.files import to_jsonable
 
 __all__ = [
     "MAX_GRID_POINTS",
+    "MAX_SEED",
     "ArmDemonstrationConfig",
     "ConfigError",
     "DemonstrationConfig",
@@ -52,6 +56,12 @@ __all__ = [
 #: Largest grid :func:`regular_grid` builds (a million points: 8 MB of goals, and far more
 #: cells than any experiment can simulate on one machine).
 MAX_GRID_POINTS = 1_000_000
+
+
+#: Longest string a config value may hold (a path is at most 4096 bytes on Linux).
+MAX_CONFIG_STRING = 4096
+#: Largest seed (torch and NumPy take 64-bit signed seeds).
+MAX_SEED = 2**63 - 1
 
 
 class ConfigError(ValueError):
@@ -233,7 +243,7 @@ class ExperimentConfig:
     """
 
     _parameter_constraints: ClassVar[Mapping[str, Any]] = {
-        "seed": interval(Integral, 0, None, closed="left"),
+        "seed": interval(Integral, 0, MAX_SEED, closed="both"),
     }
     SMOKE: ClassVar[Mapping[str, Any]] = {}
 
@@ -402,73 +412,16 @@ class ArmDemonstrationConfig(ExperimentConfig):
         return float(self.wall_x)
 
 
-_SECTION = re.compile(r"^\s*(Attributes|Args|Fields):\s*$")
-_ROLE = re.compile(r":\w+:`(~?)([^`]+)`")  # Sphinx roles, shown as plain names
-
-
-def _plain_role(match: re.Match) -> str:
-    name = match.group(2)
-    return name.rsplit(".", 1)[-1] if match.group(1) else name
-
-
-_ENTRY = re.compile(r"^(\s*)(\w+)(?:\s*\([^)]*\))?:\s*(.*)$")
-
-
-def _docstring_entries(doc: str) -> dict[str, str]:
-    out: dict[str, str] = {}
-    lines = doc.expandtabs().splitlines()
-    i = 0
-    while i < len(lines):
-        if not _SECTION.match(lines[i]):
-            i += 1
-            continue
-        i += 1
-        indent = None
-        current = None
-        while i < len(lines):
-            line = lines[i]
-            if not line.strip():
-                i += 1
-                if i < len(lines) and _SECTION.match(lines[i]):
-                    break
-                continue
-            depth = len(line) - len(line.lstrip())
-            m = _ENTRY.match(line)
-            if indent is None and m:
-                indent = depth
-            if indent is None or depth < indent:
-                break
-            if m and depth == indent:
-                current = m.group(2)
-                out[current] = m.group(3).strip()
-            elif current is not None:
-                out[current] = (out[current] + " " + line.strip()).strip()
-            i += 1
-    return out
-
-
-def field_docs(cls: type) -> dict[str, str]:
-    """One-line description of each field of a config class (empty string if undocumented).
-
-    From the field's ``metadata["doc"]``, else the ``Attributes:`` (or ``Args:``) section of
-    the docstring of the class or of the nearest base that documents it; reStructuredText
-    markup (double backquotes, ``:mod:`x``` roles) is shown as plain text.
-    """
-    from_doc: dict[str, str] = {}
-    for klass in reversed(cls.__mro__):
-        from_doc.update(_docstring_entries(klass.__dict__.get("__doc__") or ""))
-    docs = {}
-    for f in dataclasses.fields(cls):
-        text = str(f.metadata.get("doc") or from_doc.get(f.name, ""))
-        text = _ROLE.sub(_plain_role, text)
-        docs[f.name] = " ".join(text.replace("``", "").split())
-    return docs
-
-
 def config_from_mapping(cls: type[ExperimentConfig], data: Mapping[str, Any]) -> ExperimentConfig:
     """Build ``cls`` from a mapping; unknown keys, wrong types and bad values raise
     :class:`ConfigError` naming the key."""
     names = {f.name for f in dataclasses.fields(cls)}
+    for key, value in data.items():
+        if isinstance(value, str) and len(value) > MAX_CONFIG_STRING:
+            raise ConfigError(
+                f"{str(key)[:40]} is a string of {len(value):,} characters; a config value "
+                f"holds at most {MAX_CONFIG_STRING:,} (a name or a path)"
+            )
     unknown = sorted(set(data) - names)
     if unknown:
         raise ConfigError(
@@ -484,17 +437,16 @@ def config_from_mapping(cls: type[ExperimentConfig], data: Mapping[str, Any]) ->
 
 
 def _read_text(path: Path, what: str) -> str:
-    """A text file's contents (UTF-8, a leading BOM accepted) or a ConfigError naming it."""
+    """A text file's contents (UTF-8, a leading BOM accepted) or a ConfigError naming it.
+
+    Only a regular file of at most :data:`~goalbayes._files.MAX_TEXT_BYTES` is read: a named
+    pipe, a device (``/dev/zero``), a symlink loop or a huge file is refused by name, never
+    opened or read without bound.
+    """
     try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"{what} {path} does not exist") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{what} {path} is a directory, not a file") from None
-    except PermissionError:
-        raise ConfigError(f"{what} {path} cannot be read (permission denied)") from None
-    except OSError as exc:
-        raise ConfigError(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
+        data = read_text_file(path, what)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     try:
@@ -520,7 +472,15 @@ def load_config(cls: type[ExperimentConfig], path: str | os.PathLike) -> Experim
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
-    return config_from_mapping(cls, data)
+    except RecursionError:
+        raise ConfigError(
+            f"config file {path} nests tables or arrays too deeply; a config is a flat table "
+            "with a few [sections]"
+        ) from None
+    try:
+        return config_from_mapping(cls, data)
+    except RecursionError:
+        raise ConfigError(f"config file {path} nests values too deeply") from None
 
 
 def _toml_value(value: Any) -> str:

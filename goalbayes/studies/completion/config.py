@@ -10,15 +10,17 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from numbers import Integral, Real
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from goalbayes._validation import interval, one_of, subset_of
-from goalbayes.sim import Pendulum, Trajectory
 from goalbayes.symbols.method import DEFAULT, MethodConfig
 from goalbayes.workflow.config import DemonstrationConfig, regular_grid
 from goalbayes.workflow.seeds import child_seed
+
+if TYPE_CHECKING:
+    from goalbayes.sim import Pendulum, Trajectory
 
 __all__ = [
     "BODY_INVARIANCE",
@@ -122,6 +124,8 @@ class CompletionConfig(DemonstrationConfig):
     ) -> Pendulum:
         """The imitator's pendulum of ``condition``, with its own (hypothetical) bound and
         torque noise (default: the demonstrator's ``noise_std``)."""
+        from goalbayes.sim import Pendulum
+
         mass, length = CONDITIONS[condition]
         tm = self.theta_min if theta_min is None else theta_min
         noise = self.noise_std if noise_std is None else noise_std
