@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -19,10 +20,10 @@ def test_peer_comparison_smoke(smoke_run):
     for r in s["table"]:
         assert 0 <= r["pass_rate"] <= 1 and r["pass_ci"][0] <= r["pass_rate"] <= r["pass_ci"][1]
         assert 0 <= r["brier"] <= 1 and r["log_score"] <= 0 and r["cpu_per_demo"] > 0
-        assert math.isnan(r["w1_seeds"]) == (config.w1_demos == 0)
+        assert math.isnan(r["w1_seeds"]) == (r["method"] not in config.w1_methods)
     for row in s["rows"]:  # every method's posterior on the one grid, truth on it
         assert row["log_score"] > -700
     # the table is a function of the rows alone (the rows of several runs can be merged)
-    assert summary_table(s["rows"], config) == s["table"]
+    assert json.dumps(summary_table(s["rows"], config)) == json.dumps(s["table"])  # NaN-safe
     for name in ("peer_comparison.png", "peer_comparison.md", "peer_comparison.csv"):
         assert (run / name).exists()
