@@ -44,19 +44,24 @@ EXPERIMENTS: dict[str, str] = {
     "goal_other_body": (
         "Goal posterior of an imitator with another body: mass 4, length 2, another arm"
     ),
+    "peer_comparison": (
+        "goalbayes vs sbi's NPE, NLE and rejection ABC: calibration, side answer, cost"
+    ),
 }
 
 
 #: What ``goalbayes reproduce`` runs and report.md shows: every paper figure, the
 #: comparison of the goal models, then the second body (issue 17: the two-link arm's
 #: Simulations I and II, reproduce-sized by default), then the imitators with another body
-#: (issue 29). Each declares ``PAPER`` and ``report_rows``.
+#: (issue 29), then goalbayes beside simulation-based inference (issue 24). Each declares
+#: ``PAPER`` and ``report_rows``.
 REPRODUCE: tuple[str, ...] = (
     *sorted(name for name in EXPERIMENTS if name.startswith("fig")),
     "model_comparison",
     "arm_recognition",
     "arm_completion",
     "goal_other_body",
+    "peer_comparison",
 )
 
 
