@@ -19,7 +19,8 @@ time, a function outside the stages' modules -- numpy, torch, builtins -- counte
 stage of its callers in proportion to the time they spent in it) and, per stage, the top-N
 functions by cumulative time. Stages (:data:`STAGES`, from the function's module path):
 simulation, embedding/neighbours, mixture EM, symbolisation/transitions, inference,
-plotting, I/O, plus ``import`` and ``other`` (orchestration, time no stage claims).
+plotting, I/O, plus ``numba JIT`` (compiling or loading the kernels), ``import`` and
+``other`` (orchestration, time no stage claims).
 
 Absolute times are the profiled ones (cProfile adds overhead to every Python call) on
 whatever load the machine had (recorded as ``loadavg``): compare a stage's share, or runs
@@ -27,9 +28,10 @@ on the same machine, to see a regression. Not part of ``make bench`` (it runs th
 reproduction).
 
 ``python -m benchmarks.profile_reproduce [--smoke] [--only NAME ...] [--top N]
-[--out FILE.json] [--shared-cache]``; ``--only infer_goal`` profiles only ``infer_goal``.
-JSON (default ``runs/bench/profile_reproduce.json``): ``experiments`` and ``infer_goal``,
-each entry ``{wall_s, cpu_s, loadavg, stages: {stage: self_s}, top: {stage: [...]}}``.
+[--out FILE.json] [--shared-cache] [--pstats DIR]``; ``--only infer_goal`` profiles only
+``infer_goal``. JSON (default ``runs/bench/profile_reproduce.json``): ``experiments`` and
+``infer_goal``, each entry ``{wall_s, cpu_s, loadavg, stages: {stage: self_s},
+top: {stage: [...]}}``.
 """
 
 from __future__ import annotations
@@ -57,13 +59,15 @@ STAGES: tuple[str, ...] = (
     "inference",
     "plotting",
     "I/O",
+    "numba JIT",
     "import",
     "other",
 )
 
 #: Module prefix -> stage; the longest matching prefix wins. A module matching none (numpy,
-#: torch, scipy.linalg, builtins, the experiments' and studies' orchestration) inherits the
-#: stage of its callers.
+#: torch, scipy.linalg, builtins, the orchestration of the experiments, studies, run
+#: directory and executors) inherits the stage of its callers. numba's compiler (or its
+#: cache loader) is called from C, so it has no caller to inherit from: its own stage.
 STAGE_OF_MODULE: dict[str, str] = {
     "goalbayes.sim": "simulation",
     "goalbayes.sim.io": "I/O",
@@ -87,7 +91,6 @@ STAGE_OF_MODULE: dict[str, str] = {
     "arviz": "inference",
     "matplotlib": "plotting",
     "PIL": "plotting",
-    "goalbayes.workflow.rundir": "I/O",
     "goalbayes.workflow.cache": "I/O",
     "goalbayes.workflow.codec": "I/O",
     "goalbayes.workflow.files": "I/O",
@@ -102,6 +105,8 @@ STAGE_OF_MODULE: dict[str, str] = {
     "numpy.lib.npyio": "I/O",
     "zipfile": "I/O",
     "shutil": "I/O",
+    "numba": "numba JIT",
+    "llvmlite": "numba JIT",
     "importlib": "import",
 }
 
@@ -241,8 +246,11 @@ def group_by_stage(stats: Mapping[Key, tuple], top: int = 8) -> dict[str, Any]:
     }
 
 
-def profile(fn: Callable[[], Any], top: int) -> tuple[Any, dict[str, Any]]:
-    """Run ``fn()`` under cProfile: its value and ``{wall_s, cpu_s, loadavg, ...}``."""
+def profile(
+    fn: Callable[[], Any], top: int, dump: Path | None = None
+) -> tuple[Any, dict[str, Any]]:
+    """Run ``fn()`` under cProfile: its value and ``{wall_s, cpu_s, loadavg, ...}``; the raw
+    profile is written to ``dump`` (``.prof``, for ``pstats`` or snakeviz) if given."""
     profiler = cProfile.Profile()
     load0 = os.getloadavg()[0]
     wall, cpu = time.perf_counter(), time.process_time()
@@ -252,6 +260,9 @@ def profile(fn: Callable[[], Any], top: int) -> tuple[Any, dict[str, Any]]:
     finally:
         profiler.disable()
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    if dump is not None:
+        dump.parent.mkdir(parents=True, exist_ok=True)
+        profiler.dump_stats(str(dump))
     stats = pstats.Stats(profiler).stats
     mine = {k for k in stats if k[0] == __file__ or "disable" in k[2] and "Profiler" in k[2]}
     for k in mine:
@@ -282,7 +293,7 @@ def fresh_cache(shared: Path | None = None) -> Iterator[Path]:
 
 
 def profile_experiment(
-    name: str, smoke: bool, top: int, shared: Path | None = None
+    name: str, smoke: bool, top: int, shared: Path | None = None, dump: Path | None = None
 ) -> dict[str, Any]:
     """One experiment as ``goalbayes reproduce`` runs it (serial executor, no progress bar),
     into a temporary run directory with an empty cache."""
@@ -309,11 +320,12 @@ def profile_experiment(
                 progress=False,
             ),
             top,
+            None if dump is None else dump / f"{name}.prof",
         )
     return entry
 
 
-def profile_infer_goal(smoke: bool, top: int) -> dict[str, Any]:
+def profile_infer_goal(smoke: bool, top: int, dump: Path | None = None) -> dict[str, Any]:
     """``infer_goal`` on ``goalbayes demo``'s demonstration: cold, warm, the job's table,
     and a call reusing it (see the module docstring)."""
     result: dict[str, Any] = {}
@@ -342,12 +354,20 @@ def profile_infer_goal(smoke: bool, top: int) -> dict[str, Any]:
 
         for phase in ("cold", "warm"):
             print(f"== infer_goal {phase}", file=sys.stderr, flush=True)
-            _, result[phase] = profile(full, top)
+            _, result[phase] = profile(full, top, _file(dump, phase))
         print("== infer_goal table", file=sys.stderr, flush=True)
-        table, result["table"] = profile(lambda: cfg.likelihood_table(demo, seed, body=body), top)
+        table, result["table"] = profile(
+            lambda: cfg.likelihood_table(demo, seed, body=body), top, _file(dump, "table")
+        )
         print("== infer_goal with_table", file=sys.stderr, flush=True)
-        _, result["with_table"] = profile(lambda: infer_goal(demo, table=table, seed=cfg.seed), top)
+        _, result["with_table"] = profile(
+            lambda: infer_goal(demo, table=table, seed=cfg.seed), top, _file(dump, "with_table")
+        )
     return result
+
+
+def _file(dump: Path | None, phase: str) -> Path | None:
+    return None if dump is None else dump / f"infer_goal_{phase}.prof"
 
 
 def format_entry(title: str, entry: Mapping[str, Any], top: int) -> str:
@@ -381,7 +401,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument(
         "--shared-cache", action="store_true", help="one cache for all (like `reproduce`)"
     )
+    parser.add_argument(
+        "--pstats", metavar="DIR", help="also write each raw profile to DIR/NAME.prof"
+    )
     args = parser.parse_args(argv)
+    dump = Path(args.pstats) if args.pstats else None
     if args.top < 1:
         parser.error(f"--top must be >= 1, got {args.top}")
     names = [n for n in known if args.only is None or n in args.only]
@@ -403,11 +427,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             if name == "infer_goal":
                 continue
             print(f"== {name}", file=sys.stderr, flush=True)
-            entry = profile_experiment(name, args.smoke, args.top, shared)
+            entry = profile_experiment(name, args.smoke, args.top, shared, dump)
             result["experiments"][name] = entry
             print(format_entry(name, entry, args.top), flush=True)
     if "infer_goal" in names:
-        result["infer_goal"] = ig = profile_infer_goal(args.smoke, args.top)
+        result["infer_goal"] = ig = profile_infer_goal(args.smoke, args.top, dump)
         print(
             f"infer_goal: import {ig['import_s']:.2f} s, demonstration (numba load) "
             f"{ig['demonstration_s']:.2f} s"

@@ -61,6 +61,9 @@ def test_module_path_gives_the_stage():
     assert stage_of("goalbayes.models.goal_table") == "symbolisation/transitions"
     assert stage_of("goalbayes.models.goal") == "inference"
     assert stage_of("matplotlib.figure") == "plotting"
+    assert stage_of("numba.core.dispatcher") == "numba JIT"
+    assert stage_of("goalbayes.workflow.rundir") is None  # orchestration: its callers'
+    assert stage_of("goalbayes.workflow.cache") == "I/O"
     assert stage_of("numpy._core.fromnumeric") is None  # inherits its callers'
     assert set(pr.STAGE_OF_MODULE.values()) <= set(STAGES)
 
