@@ -184,7 +184,8 @@ def attribute(stats: Mapping[Key, tuple]) -> dict[Key, dict[str, float]]:
     def shares(key: Key) -> dict[str, float]:
         if key in done:
             return done[key]
-        own = stage_of(module_of(key[0], key[2]))
+        module = module_of(key[0], key[2])
+        own = None if module == "io" else stage_of(module)
         if own is not None:
             done[key] = {own: 1.0}
             return done[key]
@@ -200,6 +201,9 @@ def attribute(stats: Mapping[Key, tuple]) -> dict[Key, dict[str, float]]:
                 for stage, f in shares(caller).items():
                     result[stage] = result.get(stage, 0.0) + f * w / total
             busy.discard(key)
+        if module == "io":  # a file method: I/O, except reading the modules imported
+            io = sum(f for stage, f in result.items() if stage != "import")
+            result = {k: v for k, v in (("I/O", io), ("import", 1.0 - io)) if v > 0.0}
         done[key] = result  # through a cycle, approximate: the cycle's edge is left out
         return result
 

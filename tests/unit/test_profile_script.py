@@ -16,8 +16,9 @@ def _key(path: str, func: str, line: int = 1) -> tuple[str, int, str]:
 
 @pytest.fixture
 def stats(tmp_path):
-    """A call tree: runner -> experiment main -> {simulate, fit (EM), savefig};
-    numpy's sum called by both simulate (3 s) and the EM (1 s); a builtin write."""
+    """A call tree: runner -> experiment main -> {simulate, fit (EM), savefig, an import};
+    numpy's sum called by both simulate (3 s) and the EM (1 s); a builtin write; a file
+    read half by the import machinery, half by savefig."""
     from benchmarks import profile_reproduce as pr
 
     root = str(pr._ROOT)
@@ -29,6 +30,9 @@ def stats(tmp_path):
     savefig = _key(f"{SITE}/matplotlib/figure.py", "savefig")
     npsum = _key(f"{SITE}/numpy/_core/fromnumeric.py", "sum")
     write = _key("~", "<method 'write' of '_io.BufferedWriter' objects>", 0)
+    load = _key(f"{SITE}/torch/__init__.py", "<module>")
+    boot = _key("<frozen importlib._bootstrap>", "_call_with_frames_removed", 233)
+    read = _key("~", "<method 'read' of '_io.BufferedReader' objects>", 0)
     table = {
         runner: (1, 1, 0.5, 20.0, {}),
         main: (1, 1, 0.5, 19.5, {runner: (1, 1, 0.5, 19.5)}),
@@ -38,6 +42,9 @@ def stats(tmp_path):
         npsum: (4, 4, 4.0, 4.0, {sim: (3, 3, 3.0, 3.0), em: (1, 1, 1.0, 1.0)}),
         savefig: (1, 1, 6.0, 8.0, {main: (1, 1, 6.0, 8.0)}),
         write: (1, 1, 2.0, 2.0, {savefig: (1, 1, 2.0, 2.0)}),
+        boot: (1, 1, 0.25, 1.75, {main: (1, 1, 0.25, 1.75)}),
+        load: (1, 1, 0.5, 1.0, {boot: (1, 1, 0.5, 1.0)}),
+        read: (2, 2, 1.0, 1.0, {boot: (1, 1, 0.5, 0.5), savefig: (1, 1, 0.5, 0.5)}),
     }
     return table
 
@@ -76,7 +83,9 @@ def test_self_time_is_split_by_stage_and_callers(stats):
     assert s["mixture EM"] == pytest.approx(4.0 + 1.0)
     assert s["embedding/neighbours"] == pytest.approx(1.0)
     assert s["plotting"] == pytest.approx(6.0)
-    assert s["I/O"] == pytest.approx(2.0)
+    # a file read is I/O, except the half of it that the import machinery did
+    assert s["I/O"] == pytest.approx(2.0 + 0.5)
+    assert s["import"] == pytest.approx(0.25 + 0.5 + 0.5)  # a module's body, its file read
     assert s["other"] == pytest.approx(1.0)  # runner and main: orchestration
     assert sum(s.values()) == pytest.approx(sum(v[2] for v in stats.values()))
     assert list(s) == [st for st in STAGES if st in s]  # print order
