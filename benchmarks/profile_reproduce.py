@@ -28,10 +28,11 @@ on the same machine, to see a regression. Not part of ``make bench`` (it runs th
 reproduction).
 
 ``python -m benchmarks.profile_reproduce [--smoke] [--only NAME ...] [--top N]
-[--out FILE.json] [--shared-cache] [--pstats DIR]``; ``--only infer_goal`` profiles only
-``infer_goal``. JSON (default ``runs/bench/profile_reproduce.json``): ``experiments`` and
-``infer_goal``, each entry ``{wall_s, cpu_s, loadavg, stages: {stage: self_s},
-top: {stage: [...]}}``.
+[--out FILE.json] [--shared-cache] [--pstats DIR] [--timer wall|cpu]``; ``--only
+infer_goal`` profiles only ``infer_goal``; ``--timer cpu`` counts the stages in CPU seconds
+(steadier on a loaded machine). JSON (default ``runs/bench/profile_reproduce.json``):
+``experiments`` and ``infer_goal``, each entry ``{wall_s, cpu_s, loadavg, timer, stages:
+{stage: self_s}, top: {stage: [...]}}``.
 """
 
 from __future__ import annotations
@@ -250,12 +251,19 @@ def group_by_stage(stats: Mapping[Key, tuple], top: int = 8) -> dict[str, Any]:
     }
 
 
+#: cProfile's clock: ``wall`` (its default; under load it counts the waits for a core too)
+#: or ``cpu`` (the process's CPU time, all threads: the numba and K-NN worker threads' time
+#: lands on the function waiting for them; dearer per call, steadier under load).
+TIMERS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
+
+
 def profile(
-    fn: Callable[[], Any], top: int, dump: Path | None = None
+    fn: Callable[[], Any], top: int, dump: Path | None = None, timer: str = "wall"
 ) -> tuple[Any, dict[str, Any]]:
     """Run ``fn()`` under cProfile: its value and ``{wall_s, cpu_s, loadavg, ...}``; the raw
-    profile is written to ``dump`` (``.prof``, for ``pstats`` or snakeviz) if given."""
-    profiler = cProfile.Profile()
+    profile is written to ``dump`` (``.prof``, for ``pstats`` or snakeviz) if given; the
+    stage seconds are of the ``timer`` clock (:data:`TIMERS`)."""
+    profiler = cProfile.Profile(TIMERS[timer])
     load0 = os.getloadavg()[0]
     wall, cpu = time.perf_counter(), time.process_time()
     profiler.enable()
@@ -275,6 +283,7 @@ def profile(
         "wall_s": round(wall, 3),
         "cpu_s": round(cpu, 3),
         "loadavg": [round(load0, 2), round(os.getloadavg()[0], 2)],
+        "timer": timer,
         **group_by_stage(stats, top),
     }
     return value, entry
@@ -297,7 +306,12 @@ def fresh_cache(shared: Path | None = None) -> Iterator[Path]:
 
 
 def profile_experiment(
-    name: str, smoke: bool, top: int, shared: Path | None = None, dump: Path | None = None
+    name: str,
+    smoke: bool,
+    top: int,
+    shared: Path | None = None,
+    dump: Path | None = None,
+    timer: str = "wall",
 ) -> dict[str, Any]:
     """One experiment as ``goalbayes reproduce`` runs it (serial executor, no progress bar),
     into a temporary run directory with an empty cache."""
@@ -325,11 +339,14 @@ def profile_experiment(
             ),
             top,
             None if dump is None else dump / f"{name}.prof",
+            timer,
         )
     return entry
 
 
-def profile_infer_goal(smoke: bool, top: int, dump: Path | None = None) -> dict[str, Any]:
+def profile_infer_goal(
+    smoke: bool, top: int, dump: Path | None = None, timer: str = "wall"
+) -> dict[str, Any]:
     """``infer_goal`` on ``goalbayes demo``'s demonstration: cold, warm, the job's table,
     and a call reusing it (see the module docstring)."""
     result: dict[str, Any] = {}
@@ -358,14 +375,17 @@ def profile_infer_goal(smoke: bool, top: int, dump: Path | None = None) -> dict[
 
         for phase in ("cold", "warm"):
             print(f"== infer_goal {phase}", file=sys.stderr, flush=True)
-            _, result[phase] = profile(full, top, _file(dump, phase))
+            _, result[phase] = profile(full, top, _file(dump, phase), timer)
         print("== infer_goal table", file=sys.stderr, flush=True)
         table, result["table"] = profile(
-            lambda: cfg.likelihood_table(demo, seed, body=body), top, _file(dump, "table")
+            lambda: cfg.likelihood_table(demo, seed, body=body), top, _file(dump, "table"), timer
         )
         print("== infer_goal with_table", file=sys.stderr, flush=True)
         _, result["with_table"] = profile(
-            lambda: infer_goal(demo, table=table, seed=cfg.seed), top, _file(dump, "with_table")
+            lambda: infer_goal(demo, table=table, seed=cfg.seed),
+            top,
+            _file(dump, "with_table"),
+            timer,
         )
     return result
 
@@ -379,7 +399,8 @@ def format_entry(title: str, entry: Mapping[str, Any], top: int) -> str:
     wall = entry["wall_s"]
     lines = [
         f"{title}: wall {wall:.2f} s, CPU {entry['cpu_s']:.2f} s "
-        f"(load {entry['loadavg'][0]:.1f} -> {entry['loadavg'][1]:.1f})"
+        f"(load {entry['loadavg'][0]:.1f} -> {entry['loadavg'][1]:.1f}; "
+        f"stages in {entry.get('timer', 'wall')} seconds)"
     ]
     total = sum(entry["stages"].values()) or 1.0
     for stage, secs in entry["stages"].items():
@@ -408,6 +429,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument(
         "--pstats", metavar="DIR", help="also write each raw profile to DIR/NAME.prof"
     )
+    parser.add_argument(
+        "--timer", choices=sorted(TIMERS), default="wall", help="cProfile's clock (wall)"
+    )
     args = parser.parse_args(argv)
     dump = Path(args.pstats) if args.pstats else None
     if args.top < 1:
@@ -431,11 +455,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             if name == "infer_goal":
                 continue
             print(f"== {name}", file=sys.stderr, flush=True)
-            entry = profile_experiment(name, args.smoke, args.top, shared, dump)
+            entry = profile_experiment(name, args.smoke, args.top, shared, dump, args.timer)
             result["experiments"][name] = entry
             print(format_entry(name, entry, args.top), flush=True)
     if "infer_goal" in names:
-        result["infer_goal"] = ig = profile_infer_goal(args.smoke, args.top, dump)
+        result["infer_goal"] = ig = profile_infer_goal(args.smoke, args.top, dump, args.timer)
         print(
             f"infer_goal: import {ig['import_s']:.2f} s, demonstration (numba load) "
             f"{ig['demonstration_s']:.2f} s"
