@@ -28,7 +28,8 @@ on the same machine, to see a regression. Not part of ``make bench`` (it runs th
 reproduction).
 
 ``python -m benchmarks.profile_reproduce [--smoke] [--only NAME ...] [--top N]
-[--out FILE.json] [--shared-cache] [--pstats DIR] [--timer wall|cpu]``; ``--only
+[--out FILE.json] [--shared-cache] [--pstats DIR] [--timer wall|cpu] [--baseline
+FILE.json]``; ``--baseline`` prints each time over an earlier run's; ``--only
 infer_goal`` profiles only ``infer_goal``; ``--timer cpu`` counts the stages in CPU seconds
 (steadier on a loaded machine). JSON (default ``runs/bench/profile_reproduce.json``):
 ``experiments`` and ``infer_goal``, each entry ``{wall_s, cpu_s, loadavg, timer, stages:
@@ -413,6 +414,36 @@ def format_entry(title: str, entry: Mapping[str, Any], top: int) -> str:
     return "\n".join(lines)
 
 
+def entries(result: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
+    """``title -> entry`` of a result: the experiments, then ``infer_goal <phase>``."""
+    out = dict(result.get("experiments", {}))
+    for phase, entry in result.get("infer_goal", {}).items():
+        if isinstance(entry, Mapping):
+            out[f"infer_goal {phase}"] = entry
+    return out
+
+
+def compare(result: Mapping[str, Any], baseline: Mapping[str, Any]) -> list[str]:
+    """One line per profile in both: this run's wall, CPU and stage seconds over the
+    baseline's (``x1.50`` is 50 % slower; stages under 0.05 s in both are left out)."""
+    old = entries(baseline)
+    lines = []
+    for title, new in entries(result).items():
+        if title not in old:
+            continue
+        base = old[title]
+        parts = [
+            f"wall x{new['wall_s'] / max(base['wall_s'], 1e-9):.2f}",
+            f"CPU x{new['cpu_s'] / max(base['cpu_s'], 1e-9):.2f}",
+        ]
+        for stage in STAGES:
+            a, b = new["stages"].get(stage, 0.0), base["stages"].get(stage, 0.0)
+            if max(a, b) >= 0.05:
+                parts.append(f"{stage} {a:.2f}/{b:.2f} s")
+        lines.append(f"{title}: " + ", ".join(parts))
+    return lines
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Profile, print, write the JSON; returns the result."""
     from goalbayes.experiments import REPRODUCE
@@ -432,7 +463,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument(
         "--timer", choices=sorted(TIMERS), default="wall", help="cProfile's clock (wall)"
     )
+    parser.add_argument(
+        "--baseline", metavar="FILE.json", help="an earlier run's JSON: print the ratios to it"
+    )
     args = parser.parse_args(argv)
+    baseline = None
+    if args.baseline:
+        import json
+
+        try:
+            baseline = json.loads(Path(args.baseline).read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            parser.error(f"cannot read --baseline {args.baseline}: {exc}")
     dump = Path(args.pstats) if args.pstats else None
     if args.top < 1:
         parser.error(f"--top must be >= 1, got {args.top}")
@@ -468,6 +510,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             print(format_entry(f"infer_goal {phase}", ig[phase], args.top), flush=True)
     from goalbayes.workflow import atomic_write_json
 
+    if baseline is not None:
+        print(f"against {args.baseline} (load then {baseline['machine']['loadavg_start'][0]:.1f}):")
+        print("\n".join(compare(result, baseline)))
     atomic_write_json(Path(args.out), result)
     print(f"profile: {args.out}")
     return result

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.profile_reproduce import STAGES, group_by_stage, module_of, stage_of
+from benchmarks.profile_reproduce import STAGES, compare, group_by_stage, module_of, stage_of
 
 SITE = "/venv/lib/python3.11/site-packages"
 
@@ -93,3 +93,15 @@ def test_self_time_is_split_by_stage_and_callers(stats):
     sim_rows = [r["module"] for r in out["top"]["simulation"]]
     assert sim_rows == ["goalbayes.sim.simulator", "numpy._core.fromnumeric"]
     assert [r["cumtime_s"] for r in out["top"]["other"]] == [20.0, 19.5]
+
+
+def test_compare_prints_the_ratio_to_a_baseline():
+    def entry(wall, sim):
+        return {"wall_s": wall, "cpu_s": wall / 2, "stages": {"simulation": sim, "I/O": 0.01}}
+
+    old = {"experiments": {"fig10": entry(10.0, 4.0)}, "infer_goal": {"import_s": 1.0}}
+    new = {
+        "experiments": {"fig10": entry(15.0, 8.0), "fig11": entry(1.0, 1.0)},
+        "infer_goal": {"cold": entry(2.0, 1.0)},
+    }
+    assert compare(new, old) == ["fig10: wall x1.50, CPU x1.50, simulation 8.00/4.00 s"]
