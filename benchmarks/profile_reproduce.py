@@ -34,7 +34,8 @@ infer_goal`` profiles only ``infer_goal``; ``--timer cpu`` counts the stages in 
 (steadier on a loaded machine). JSON (default ``runs/bench/profile_reproduce.json``):
 ``experiments`` and ``infer_goal``, each entry ``{wall_s, cpu_s, loadavg, timer, stages:
 {stage: self_s}, top: {stage: [...]}}``. The first runs (smoke, and ``infer_goal`` at the default
-config, taken on a loaded machine) are kept in ``benchmarks/profiles/`` as baselines.
+config, on the shared 2-core machine at load 3-9, recorded in each) are kept in
+``benchmarks/profiles/`` as baselines.
 """
 
 from __future__ import annotations
