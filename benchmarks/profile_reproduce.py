@@ -449,6 +449,7 @@ def compare(result: Mapping[str, Any], baseline: Mapping[str, Any]) -> list[str]
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Profile, print, write the JSON; returns the result."""
     from goalbayes.experiments import REPRODUCE
+    from goalbayes.workflow import atomic_write_json
 
     known = (*REPRODUCE, "infer_goal")
     parser = argparse.ArgumentParser(prog="python -m benchmarks.profile_reproduce")
@@ -502,6 +503,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             entry = profile_experiment(name, args.smoke, args.top, shared, dump, args.timer)
             result["experiments"][name] = entry
             print(format_entry(name, entry, args.top), flush=True)
+            atomic_write_json(Path(args.out), result)  # a long run stopped keeps what is done
     if "infer_goal" in names:
         result["infer_goal"] = ig = profile_infer_goal(args.smoke, args.top, dump, args.timer)
         print(
@@ -510,8 +512,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         )
         for phase in ("cold", "warm", "table", "with_table"):
             print(format_entry(f"infer_goal {phase}", ig[phase], args.top), flush=True)
-    from goalbayes.workflow import atomic_write_json
-
     if baseline is not None:
         print(f"against {args.baseline} (load then {baseline['machine']['loadavg_start'][0]:.1f}):")
         print("\n".join(compare(result, baseline)))
