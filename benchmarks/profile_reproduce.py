@@ -24,7 +24,9 @@ plotting, I/O, plus ``numba JIT`` (compiling or loading the kernels), ``import``
 
 Absolute times are the profiled ones (cProfile adds overhead to every Python call) on
 whatever load the machine had (recorded as ``loadavg``): compare a stage's share, or runs
-on the same machine, to see a regression. Not part of ``make bench`` (it runs the whole
+on the same machine, to see a regression; and runs of the same selection: an experiment
+profiled alone pays the imports, numba's compilation and matplotlib's first figure that a
+whole run pays once, in its first experiment. Not part of ``make bench`` (it runs the whole
 reproduction).
 
 ``python -m benchmarks.profile_reproduce [--smoke] [--only NAME ...] [--top N]
