@@ -35,9 +35,9 @@ FILE.json]``; ``--baseline`` prints each time over an earlier run's; ``--only
 infer_goal`` profiles only ``infer_goal``; ``--timer cpu`` counts the stages in CPU seconds
 (steadier on a loaded machine). JSON (default ``runs/bench/profile_reproduce.json``):
 ``experiments`` and ``infer_goal``, each entry ``{wall_s, cpu_s, loadavg, timer, stages:
-{stage: self_s}, top: {stage: [...]}}``. The first runs (smoke, and ``infer_goal`` at the default
-config, on the shared 2-core machine at load 3-9, recorded in each) are kept in
-``benchmarks/profiles/`` as baselines.
+{stage: self_s}, top: {stage: [...]}}``. The first runs (smoke, the reproduce configs,
+``infer_goal`` at the default config; on the shared 2-core machine at load 1-9, recorded in
+each) are kept in ``benchmarks/profiles/`` as baselines.
 """
 
 from __future__ import annotations
