@@ -293,6 +293,8 @@ def _tensor(x: np.ndarray):
 
 
 def _fmt(v: Any) -> str:
+    if v is None:
+        return "not run"
     if isinstance(v, float):
         return f"{v:.3g}"
     if isinstance(v, (list, tuple)):
@@ -321,7 +323,7 @@ def summary_table(rows: list[dict[str, Any]], config: Config) -> list[dict[str, 
 
         def cov(mask, lo, hi, pit=pit):
             p = pit[mask]
-            return float(np.mean((p >= lo) & (p <= hi))) if p.size else float("nan")
+            return float(np.mean((p >= lo) & (p <= hi))) if p.size else None
 
         k = sum(r["passed"] for r in rs)
         ci = binomtest(k, len(rs)).proportion_ci(method="wilson")
@@ -347,7 +349,7 @@ def summary_table(rows: list[dict[str, Any]], config: Config) -> list[dict[str, 
             "cov50_above": cov(~side, 0.25, 0.75),
             "cov90_above": cov(~side, 0.05, 0.95),
             "rank_p": float(sbc_uniformity(ranks, 5, 5)["p_value"]),
-            "w1_seeds": float(np.mean(w1)) if w1 else float("nan"),
+            "w1_seeds": float(np.mean(w1)) if w1 else None,  # None: not measured (JSON null)
             "cpu_posterior": post_cpu,
             "cpu_train": train_total / max(len(nets), 1),
             "cpu_per_demo": post_cpu + train_total / max(n_answered, 1),

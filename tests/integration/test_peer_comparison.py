@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 
 import pytest
 
@@ -20,7 +19,7 @@ def test_peer_comparison_smoke(smoke_run):
     for r in s["table"]:
         assert 0 <= r["pass_rate"] <= 1 and r["pass_ci"][0] <= r["pass_rate"] <= r["pass_ci"][1]
         assert 0 <= r["brier"] <= 1 and r["log_score"] <= 0 and r["cpu_per_demo"] > 0
-        assert math.isnan(r["w1_seeds"]) == (r["method"] not in config.w1_methods)
+        assert (r["w1_seeds"] is None) == (r["method"] not in config.w1_methods)
     for row in s["rows"]:  # every method's posterior on the one grid, truth on it
         assert row["log_score"] > -700
     # the table is a function of the rows alone (the rows of several runs can be merged)

@@ -110,7 +110,8 @@ def test_pendulum_body_table_equals_the_pendulum_builder():
     np.testing.assert_array_equal(got.log_lik, ref.log_lik)
     np.testing.assert_array_equal(got.observation_counts, ref.observation_counts)
     assert got.info["implied_tempering"] == ref.info["implied_tempering"]
-    shared = set(ref.info) - {"body", "demo_body", "goal_name", "method"}
+    # the sensor model records how a pendulum angle is recorded: the pendulum table only
+    shared = set(ref.info) - {"body", "demo_body", "goal_name", "method", "sensor"}
     assert {k: got.info[k] for k in shared if k != "variance_inflation"} == {
         k: ref.info[k] for k in shared if k != "variance_inflation"
     }
