@@ -174,7 +174,6 @@ def main(config: Config, run: RunDir) -> dict:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from scipy.stats import wasserstein_distance
     from tqdm.auto import tqdm
 
@@ -259,21 +258,9 @@ def main(config: Config, run: RunDir) -> dict:
     header = list(table[0])
     run.write_table("peer_comparison.csv", header, [[r[k] for k in header] for r in table])
     run.write_table("peer_comparison.md", header, [[_fmt(r[k]) for k in header] for r in table])
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), constrained_layout=True)
-    labels = [f"{r['method']}@{r['budget']}" for r in table]
-    x = np.arange(len(table))
-    axes[0].bar(x, [r["pass_rate"] for r in table], color="C0")
-    rate = np.array([r["pass_rate"] for r in table])
-    ci = np.array([r["pass_ci"] for r in table]).reshape(-1, 2)
-    axes[0].errorbar(x, rate, yerr=np.stack([rate - ci[:, 0], ci[:, 1] - rate]), fmt="none", c="k")
-    axes[0].set(ylabel="side answer pass rate (Wilson 95 %)", ylim=(0, 1.05))
-    axes[1].bar(x, [r["brier"] for r in table], color="C1")
-    axes[1].set(ylabel="Brier score of P(G < theta_min)")
-    axes[2].bar(x, [r["cpu_per_demo"] for r in table], color="C2")
-    axes[2].set(ylabel="CPU s per demonstration (training amortised)", yscale="log")
-    for ax in axes:
-        ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=8)
-    fig.suptitle(f"goalbayes vs simulation-based inference ({len(demos)} demonstrations)")
+    fig = table_figure(
+        table, f"goalbayes vs simulation-based inference ({len(demos)} demonstrations)"
+    )
     run.save_figure("peer_comparison.png", fig)
     return {
         "rows": rows,
@@ -300,6 +287,29 @@ def _fmt(v: Any) -> str:
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_fmt(x) for x in v) + "]"
     return str(v)
+
+
+def table_figure(table: list[dict[str, Any]], title: str) -> Any:
+    """The summary table's figure: pass rate with its Wilson interval, Brier score and CPU
+    seconds per demonstration, one bar per method and budget."""
+    import matplotlib.pyplot as plt
+
+    labels = [f"{r['method']}@{r['budget']} (n={r['n']})" for r in table]
+    x = np.arange(len(table))
+    rate = np.array([r["pass_rate"] for r in table])
+    ci = np.array([r["pass_ci"] for r in table]).reshape(-1, 2)
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), constrained_layout=True)
+    axes[0].bar(x, rate, color="C0")
+    axes[0].errorbar(x, rate, yerr=np.stack([rate - ci[:, 0], ci[:, 1] - rate]), fmt="none", c="k")
+    axes[0].set(ylabel="side answer pass rate (Wilson 95 %)", ylim=(0, 1.05))
+    axes[1].bar(x, [r["brier"] for r in table], color="C1")
+    axes[1].set(ylabel="Brier score of P(G < theta_min)")
+    axes[2].bar(x, [r["cpu_per_demo"] for r in table], color="C2")
+    axes[2].set(ylabel="CPU s per demonstration (training amortised)", yscale="log")
+    for ax in axes:
+        ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=8)
+    fig.suptitle(title)
+    return fig
 
 
 def summary_table(rows: list[dict[str, Any]], config: Config) -> list[dict[str, Any]]:

@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from goalbayes.experiments.peer_comparison import Config, summary_table
+from goalbayes.experiments.peer_comparison import Config, summary_table, table_figure
 from goalbayes.workflow.config import load_config
 
 
@@ -88,23 +88,6 @@ def figure(merged: Path, out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
     table = json.loads(merged.read_text())["table"]
-    labels = [f"{r['method']}@{r['budget']} (n={r['n']})" for r in table]
-    x = np.arange(len(table))
-    rate = np.array([r["pass_rate"] for r in table])
-    ci = np.array([r["pass_ci"] for r in table])
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), constrained_layout=True)
-    axes[0].bar(x, rate, color="C0")
-    axes[0].errorbar(x, rate, yerr=np.stack([rate - ci[:, 0], ci[:, 1] - rate]), fmt="none", c="k")
-    axes[0].set(ylabel="side answer pass rate (Wilson 95 %)", ylim=(0, 1.05))
-    axes[1].bar(x, [r["brier"] for r in table], color="C1")
-    axes[1].set(ylabel="Brier score of P(G < theta_min)")
-    axes[2].bar(x, [r["cpu_per_demo"] for r in table], color="C2")
-    axes[2].set(ylabel="CPU s per demonstration (training amortised)", yscale="log")
-    for ax in axes:
-        ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=8)
-    fig.suptitle("goalbayes (dof) vs sbi peers, held-out seeds 14000-14999")
+    fig = table_figure(table, "goalbayes (dof) vs sbi peers, held-out seeds 14000-14999")
     fig.savefig(out, dpi=110)
