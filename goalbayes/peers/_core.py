@@ -196,6 +196,20 @@ class NullTracker:
         pass
 
 
+def train_estimator(inference: Any, theta: torch.Tensor, x: torch.Tensor, settings: Any) -> Any:
+    """Train an sbi estimator (NPE or NLE) on ``(theta, x)`` with the peer settings' batch
+    size and epochs; returns the density estimator in eval mode."""
+    inference.append_simulations(theta, x)
+    est = inference.train(
+        training_batch_size=settings.training_batch_size,
+        max_num_epochs=settings.max_num_epochs,
+        stop_after_epochs=settings.stop_after_epochs,
+        show_train_summary=False,
+    )
+    est.eval()
+    return est
+
+
 def state_arrays(module: torch.nn.Module) -> dict[str, np.ndarray]:
     """A module's state as plain arrays (stored by the pickle-free cache)."""
     return {k: v.detach().cpu().numpy().copy() for k, v in module.state_dict().items()}

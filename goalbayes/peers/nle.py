@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes.peers._core import NullTracker, PeerSettings, seeded
+from goalbayes.peers._core import NullTracker, PeerSettings, seeded, train_estimator
 
 __all__ = ["log_frequencies", "principal_axes", "train_and_score"]
 
@@ -87,14 +87,7 @@ def train_and_score(
             prior=prior, density_estimator=builder, show_progress_bars=False,
             tracker=NullTracker(),
         )  # fmt: skip
-        inference.append_simulations(theta, xt)
-        est = inference.train(
-            training_batch_size=settings.training_batch_size,
-            max_num_epochs=settings.max_num_epochs,
-            stop_after_epochs=settings.stop_after_epochs,
-            show_train_summary=False,
-        )
-    est.eval()
+        est = train_estimator(inference, theta, xt, settings)
     g = torch.as_tensor(grid, dtype=torch.float32).reshape(-1, 1)
     xo = torch.as_tensor(x_o, dtype=torch.float32).reshape(1, 1, -1).expand(1, len(grid), -1)
     with torch.no_grad():

@@ -17,7 +17,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from goalbayes.peers._core import NullTracker, PeerSettings, load_arrays, seeded, state_arrays
+from goalbayes.peers._core import (
+    NullTracker,
+    PeerSettings,
+    load_arrays,
+    seeded,
+    state_arrays,
+    train_estimator,
+)
 
 __all__ = ["build_estimator", "log_posterior", "train"]
 
@@ -71,14 +78,7 @@ def train(
             show_progress_bars=False,
             tracker=NullTracker(),
         )
-        inference.append_simulations(theta, xt)
-        est = inference.train(
-            training_batch_size=settings.training_batch_size,
-            max_num_epochs=settings.max_num_epochs,
-            stop_after_epochs=settings.stop_after_epochs,
-            show_train_summary=False,
-        )
-    est.eval()
+        est = train_estimator(inference, theta, xt, settings)
     epochs = int(inference.summary.get("epochs_trained", [0])[-1])
     return est, {"state": state_arrays(est), "epochs": epochs}
 
