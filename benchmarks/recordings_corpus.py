@@ -17,9 +17,9 @@ for conditions up to 2 mrad, 12-bit, 50 Hz; beyond that a confident wrong side (
 wrong side >= 0.95) on <= 1 %, and the warning wherever the answer is vague. ``--summary``
 prints the table with Wilson 95 % intervals.
 
-TODO(issue 23, h26's reader): timestamp jitter and 1 % dropped samples are not in the corpus:
-they need the lab-file reader of goalbayes/sim/io.py (resampling and gap interpolation),
-which was not in main when this benchmark was written.
+TODO(issue 23): timestamp jitter and 1 % dropped samples are not in the corpus yet; the
+lab-file reader of goalbayes/sim/io.py now resamples jittered timestamps and fills short
+gaps, so these conditions can be written through it (load_series) and added here.
 
 Seeds (docs/seeds.md): 13000-13999 is issue 23's held-out block (only reported); settings
 were chosen on 4000-4999. Demonstration seed ``s``; sensor noise seed ``s + 700000``;
