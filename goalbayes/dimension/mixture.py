@@ -70,6 +70,8 @@ Shapes
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from numbers import Integral, Real
 from typing import Any
 
@@ -87,11 +89,16 @@ from goalbayes.dimension.distribution import (
     sufficient_statistics,
 )
 from goalbayes.dimension.em import MixtureFit, fit_weibull_gamma_mixture
-from goalbayes.dimension.neighbors import knn_distances
+from goalbayes.dimension.neighbors import knn_distances, usable_threads
 from goalbayes.dimension.resources import FIT_LIMITS, check_fit_resources
 from goalbayes.dimension.selection import CRITERIA, autocorrelation_time, select_fit
 
 __all__ = ["WeibullGammaMixture", "reference_scale"]
+
+#: ``False`` makes :meth:`WeibullGammaMixture.predict_many` the plain loop (each tree query
+#: then threaded by scipy itself), the code path before it existed; for the benchmarks that
+#: time the two side by side (benchmarks/speed_ratios.py).
+_THREADED_SETS = True
 
 _INTEGER_PARAMETERS = (
     "n_neighbors",
@@ -282,8 +289,11 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
             )
         return s
 
-    def _distances(self, X: np.ndarray, reference: np.ndarray | None) -> tuple[np.ndarray, int]:
-        """Scaled, floored ``(N, K)`` distances and the effective reference size."""
+    def _distances(
+        self, X: np.ndarray, reference: np.ndarray | None, workers: int | None = None
+    ) -> tuple[np.ndarray, int]:
+        """Scaled, floored ``(N, K)`` distances and the effective reference size
+        (``workers``: the tree query's threads, see :func:`knn_distances`)."""
         k = int(self.n_neighbors)
         if reference is None:
             ref, theiler, n_ref = X, int(self.theiler), X.shape[0] - 1 - 2 * int(self.theiler)
@@ -301,7 +311,12 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
                 )
         s = self._scale_of(ref)
         dist = knn_distances(
-            X, reference, k, theiler=theiler, exclude_zero=self.duplicates == "exclude"
+            X,
+            reference,
+            k,
+            theiler=theiler,
+            exclude_zero=self.duplicates == "exclude",
+            workers=workers,
         )
         dist /= s
         np.maximum(dist, float(self.distance_floor), out=dist)
@@ -545,6 +560,36 @@ class WeibullGammaMixture(DensityMixin, BaseEstimator):
         """Symbols ``s = argmax_m P_m(x)`` (paper eq. 4.1), ``(N,)`` int64 in ``0..M-1``."""
         X, ref = self._validated(X, reference)
         return self._weighted_log_prob(X, ref).argmax(axis=1)
+
+    def predict_many(self, Xs: Sequence[Any], *, threads: int | None = None) -> list[np.ndarray]:
+        """``[predict(X) for X in Xs]``, each point set its own reference set, in threads.
+
+        The point sets (e.g. the candidates of a goal table, each searched within itself)
+        are independent, so they are spread over a thread pool, one whole set per task (its
+        tree built and queried on one thread: the KD-tree query and numpy's kernels release
+        the GIL). Bit-identical to the loop, in the same order, for any thread count.
+
+        Args:
+            Xs: ``(N_i, D)`` point sets.
+            threads: Threads; ``None``: :func:`~goalbayes.dimension.neighbors.default_workers`
+                (``OMP_NUM_THREADS`` when set, else the usable cores); 1 runs the plain loop.
+
+        Returns:
+            One ``(N_i,)`` int64 symbol array per set.
+        """
+        check_is_fitted(self)
+        if self.default_reference == "fit":  # every set against the fitted one
+            return [self.predict(X) for X in Xs]
+        n = usable_threads(threads, len(Xs))
+        if n == 1 or not _THREADED_SETS:
+            return [self.predict(X) for X in Xs]
+
+        def one(X: Any) -> np.ndarray:
+            X, _ = self._validated(X, None)
+            return self._log_prob_of_distances(*self._distances(X, None, workers=1)).argmax(axis=1)
+
+        with ThreadPoolExecutor(max_workers=n) as pool:
+            return list(pool.map(one, Xs))
 
     def fit_predict(self, X: Any, y: Any = None) -> np.ndarray:
         """``fit(X)`` then ``predict(X)``; ``(N,)`` symbols."""

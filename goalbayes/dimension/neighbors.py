@@ -48,7 +48,7 @@ from scipy.spatial import cKDTree
 
 from goalbayes._validation import as_float_array, check_int, check_real
 
-__all__ = ["as_points", "default_workers", "knn_distances"]
+__all__ = ["as_points", "default_workers", "knn_distances", "usable_threads"]
 
 
 def as_points(x: Any, name: str = "points", *, min_ndim: int = 2) -> np.ndarray:
@@ -170,6 +170,15 @@ def default_workers() -> int:
     """KD-tree query threads: ``OMP_NUM_THREADS`` when set to a positive integer, else -1."""
     value = os.environ.get("OMP_NUM_THREADS", "")
     return int(value) if value.isdigit() and int(value) > 0 else -1
+
+
+def usable_threads(threads: int | None, tasks: int) -> int:
+    """Threads for ``tasks`` independent searches: ``threads`` (``None``:
+    :func:`default_workers`, -1: the cores this process may run on), at most ``tasks``."""
+    n = default_workers() if threads is None else int(threads)
+    if n < 1:
+        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(int(n or 1), int(tasks)))
 
 
 def knn_distances(

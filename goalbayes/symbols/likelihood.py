@@ -221,7 +221,7 @@ class DoFLikelihood:
         if pooled:
             pool = np.concatenate(embedded)
             return _split(self.mixture.predict(pool), embedded)
-        return [self.mixture.predict(x) for x in embedded]
+        return self.mixture.predict_many(embedded)  # one thread per movement at a time
 
     def counts(self, movements: Any, *, pooled: bool = False) -> np.ndarray:
         """``(*batch, M, M)`` transition counts of each movement."""

@@ -604,3 +604,20 @@ def test_crosscheck_scikit_dimension():
             ours = fit(X).pointwise_dimension(X).mean()
             lpca = np.mean(skdim.id.lPCA().fit_pw(X, n_neighbors=20).dimension_pw_)
             assert ours == pytest.approx(lpca, abs=0.05), (name, ours, lpca)
+
+
+def test_predict_many_in_threads_is_the_loop_bit_for_bit():
+    # Seeds 49-53: five point sets of different sizes, each its own reference set, scored
+    # in 1, 2 and 3 threads: the symbols of the plain loop, in order.
+    X, _ = circle_and_torus(300, np.random.default_rng(49))
+    est = fit(X, n_components=3)
+    sets = [
+        circle_and_torus(n, np.random.default_rng(s))[0]
+        for s, n in zip(range(50, 54), (90, 120, 150, 200), strict=True)
+    ]
+    expected = [est.predict(Y) for Y in sets]
+    for threads in (1, 2, 3):
+        got = est.predict_many(sets, threads=threads)
+        assert len(got) == len(expected)
+        for g, e in zip(got, expected, strict=True):
+            np.testing.assert_array_equal(g, e)
