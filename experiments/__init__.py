@@ -71,3 +71,38 @@ def load(name: str) -> ModuleType:
         known = ", ".join(sorted(EXPERIMENTS))
         raise ValueError(f"unknown experiment {name!r}; known experiments: {known}")
     return importlib.import_module(f"goalbayes.experiments.{name}")
+
+
+#: The experiments of :data:`REPRODUCE` whose time is in one large grid of independent
+#: cells (Fig. 6's replicates, Fig. 10's and Fig. 11's candidate cells): on a process pool
+#: they run first, in this process, their cells spread over the workers; every other
+#: experiment then runs whole, one per worker (:func:`goalbayes.workflow.execute_many`).
+REPRODUCE_IN_CELLS: frozenset[str] = frozenset(
+    {"fig06_recognition", "fig10_completion", "fig11_hypothetical_bounds"}
+)
+
+#: Rough serial seconds of each experiment of :data:`REPRODUCE` at its default config
+#: (benchmarks/profiles/, this 2-core machine, idle): the longest whole experiments go to
+#: the workers first, so that the two finish close together.
+REPRODUCE_SECONDS: dict[str, float] = {
+    "fig04_demonstrations": 4,
+    "fig06_recognition": 130,
+    "fig10_completion": 40,
+    "fig11_hypothetical_bounds": 32,
+    "fig12_single_shot": 5,
+    "fig13_irl": 3,
+    "model_comparison": 34,
+    "arm_recognition": 25,
+    "arm_completion": 23,
+    "goal_other_body": 40,
+    "peer_comparison": 40,
+}
+
+
+def reproduce_order(jobs: list) -> list:
+    """``(module, config, out)`` jobs: those of :data:`REPRODUCE_IN_CELLS` in their order,
+    then the others by :data:`REPRODUCE_SECONDS`, longest first (unknown ones last)."""
+    cells = [j for j in jobs if j[0].NAME in REPRODUCE_IN_CELLS]
+    rest = [j for j in jobs if j[0].NAME not in REPRODUCE_IN_CELLS]
+    rest.sort(key=lambda j: -REPRODUCE_SECONDS.get(j[0].NAME, 0.0))
+    return cells + rest

@@ -161,6 +161,10 @@ def _cache(args: argparse.Namespace):
     return Cache(root)
 
 
+def _usable_cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def _executor(args: argparse.Namespace):
     from goalbayes.workflow.executors import make_executor
 
@@ -312,16 +316,35 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         names = [n for n in names if n in wanted]
     _check_out(args.out)
     out = Path(args.out or ("runs/reproduce-smoke" if args.smoke else "runs/reproduce"))
-    status: dict[str, str] = {}
-    modules = []
+    from goalbayes.experiments import REPRODUCE_IN_CELLS, reproduce_order
+    from goalbayes.workflow.runner import RunOptions, execute_many
+
+    chosen = getattr(args, "executor", None) or getattr(args, "scheduler", None)
+    if not chosen and _usable_cores() >= 2:  # reproduce's default: both cores
+        args.executor = "processes"
+    modules = [_module(name) for name in names]
+    jobs = [(m, _config(m, args), out / m.NAME) for m in modules]
+    for _, _, path in jobs:
+        _check_out(path)
     with _executor(args) as executor:
-        for name in names:
-            print(f"== {name}", file=sys.stderr, flush=True)
-            module = _module(name)
-            cfg = _config(module, args)
-            _run_module(module, cfg, args, out / name, executor)
-            status[name] = "done"
-            modules.append(module)
+        record = executor.describe()
+        if not chosen:
+            record["executor_choice"] = (
+                f"reproduce's default: {executor.name} on {executor.workers} worker(s), "
+                "the usable cores (--executor serial for one process)"
+            )
+        cache = _cache(args)
+        options = RunOptions(
+            cache_root=None if cache is None else str(cache.root),
+            record=record,
+            progress=_progress(args),
+            fresh=getattr(args, "fresh", False),
+            force=getattr(args, "force", False),
+            figure_format=getattr(args, "format", None),
+            dpi=getattr(args, "dpi", None),
+        )
+        execute_many(reproduce_order(jobs), options, executor, in_cells=REPRODUCE_IN_CELLS)
+    status = dict.fromkeys(names, "done")
     report = write_report(out, modules, smoke=args.smoke, status=status)
     print(f"report: {report}")
     return 0
@@ -565,7 +588,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run every experiment of the reproduction (goalbayes.experiments."
         "REPRODUCE: the paper figures, model_comparison and the arm's arm_recognition and "
         "arm_completion) into OUT/NAME, then write OUT/report.md: each of our numbers beside "
-        "the paper's (or the prediction's), with the figures.",
+        "the paper's (or the prediction's), with the figures. On two or more cores it uses "
+        "the processes executor by default (Fig. 6, 10 and 11's cells on the pool, then the "
+        "other experiments one per worker); manifest.json says where each ran.",
     )
     run_options(p, config=False)
     executor_options(p)

@@ -14,13 +14,14 @@ returned), each atomically.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as _dt
 import json
 import os
 import sys
 import time
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -45,7 +46,15 @@ if TYPE_CHECKING:
     from goalbayes.workflow.cache import Cache
     from goalbayes.workflow.executors import Executor
 
-__all__ = ["default_run_path", "execute", "headline_rows", "print_result", "script_main"]
+__all__ = [
+    "RunOptions",
+    "default_run_path",
+    "execute",
+    "execute_many",
+    "headline_rows",
+    "print_result",
+    "script_main",
+]
 
 #: Rows of the headline table printed after a run.
 HEADLINE_ROWS = 12
@@ -132,6 +141,7 @@ def execute(
     figure_format: str | None = None,
     dpi: float | None = None,
     force: bool = False,
+    record: Mapping[str, Any] | None = None,
 ) -> tuple[RunDir, dict[str, Any]]:
     """Run ``main(config, run)`` in a run directory and record config, manifest and summary.
 
@@ -152,6 +162,8 @@ def execute(
         dpi: Resolution of raster figures (default 120).
         force: Write into an existing non-empty folder that is not a run directory
             (:func:`check_destination`); the user's files there are still never touched.
+        record: Further entries of ``manifest.json`` (where and how the run ran, e.g.
+            :func:`execute_many`'s placement); they override the executor's description.
 
     Returns:
         The run directory and the summary dict.
@@ -213,6 +225,8 @@ def execute(
             extra["method"] = method
         if executor is not None:
             extra.update(executor.describe())
+        if record:
+            extra.update(record)
         if cache is not None:
             extra["cache"] = cache.stats()
         run.write_json(
@@ -302,3 +316,131 @@ def script_main(
         return 2
     print_result(run, summary, sys.modules.get(getattr(main, "__module__", ""), name))
     return 0
+
+
+# --------------------------------------------------------------------------- many runs
+@dataclasses.dataclass(frozen=True)
+class RunOptions:
+    """The run settings of :func:`execute` shared by every experiment of a batch
+    (:func:`execute_many`); picklable, so a worker process rebuilds its own cache."""
+
+    cache_root: str | None = None
+    record: Mapping[str, Any] | None = None
+    progress: bool | None = None
+    fresh: bool = False
+    force: bool = False
+    figure_format: str | None = None
+    dpi: float | None = None
+
+    def cache(self) -> Cache | None:
+        """The cache at :attr:`cache_root` (``None``: no cache)."""
+        if self.cache_root is None:
+            return None
+        from goalbayes.workflow.cache import Cache
+
+        return Cache(self.cache_root)
+
+
+def _import_experiment(name: str) -> ModuleType:
+    import importlib
+
+    return importlib.import_module(name)
+
+
+def _experiment_cell(options: RunOptions, job: tuple[str, ExperimentConfig, str]) -> dict:
+    """Executor cell: one whole experiment (``(module, config, out)``) in this process, its
+    grids serial (a worker holds one core), no progress bars (workers share the terminal)."""
+    module_name, config, out = job
+    module = _import_experiment(module_name)
+    start = time.perf_counter()
+    execute(
+        module.NAME,
+        module.main,
+        config,
+        out,
+        cache=options.cache(),
+        progress=False,
+        fresh=options.fresh,
+        figure_format=options.figure_format,
+        dpi=options.dpi,
+        force=options.force,
+        record={
+            **(options.record or {}),
+            "placement": "the whole experiment on one worker process (its grids serial)",
+        },
+    )
+    return {"wall_s": time.perf_counter() - start, "pid": os.getpid()}
+
+
+def execute_many(
+    jobs: Sequence[tuple[ModuleType, ExperimentConfig, str | os.PathLike]],
+    options: RunOptions,
+    executor: Executor | None = None,
+    *,
+    in_cells: Collection[str] = (),
+    announce: Callable[[str], None] | None = None,
+) -> dict[str, float]:
+    """Run several experiments, using every worker of a process pool.
+
+    With a :class:`~goalbayes.workflow.executors.ProcessExecutor` the experiments named in
+    ``in_cells`` (those whose time is in one large grid, e.g. Fig. 6's replicates) run
+    first, one after another in this process, their cells on the pool; then every other
+    experiment is one cell of the same pool, as a whole, in the order given (put the
+    longest first), so the two cores are busy in both phases. Any other executor (serial,
+    Dask) runs them one after another in this process, grids on the executor: the plain
+    loop. Each experiment computes from its own config and seeds only, so the numbers do
+    not depend on where it ran (workers hold one thread each; torch's float reductions are
+    then single-threaded, as in the tests).
+
+    Args:
+        jobs: ``(module, config, out)`` per experiment.
+        options: The run settings of every experiment.
+        executor: The executor (default serial).
+        in_cells: Names of the experiments run in this process with cells on the pool.
+        announce: Called with ``"== NAME"`` as each experiment starts (in this process) or
+            ``"== NAME (worker, S s)"`` as it finishes on a worker.
+
+    Returns:
+        ``{name: wall seconds}`` of each experiment.
+    """
+    from goalbayes.workflow.executors import ProcessExecutor
+
+    say = announce or (lambda line: print(line, file=sys.stderr, flush=True))
+    walls: dict[str, float] = {}
+    pooled = isinstance(executor, ProcessExecutor) and executor.workers > 1
+    here = [j for j in jobs if not pooled or j[0].NAME in set(in_cells)]
+    rest = [j for j in jobs if pooled and j[0].NAME not in set(in_cells)]
+    if len(rest) == 1:  # one whole experiment: no worker would share it, run it here
+        here, rest = here + rest, []
+    for module, config, out in here:
+        say(f"== {module.NAME}")
+        start = time.perf_counter()
+        execute(
+            module.NAME,
+            module.main,
+            config,
+            out,
+            executor=executor,
+            cache=options.cache(),
+            progress=options.progress,
+            fresh=options.fresh,
+            figure_format=options.figure_format,
+            dpi=options.dpi,
+            force=options.force,
+            record={
+                **(options.record or {}),
+                **(
+                    {"placement": "this process, its grid cells on the worker pool"}
+                    if pooled
+                    else {}
+                ),
+            },
+        )
+        walls[module.NAME] = time.perf_counter() - start
+    if rest:
+        cells = [(module.NAME, (module.__name__, config, str(out))) for module, config, out in rest]
+        say(f"== {', '.join(k for k, _ in cells)} (on {executor.workers} workers)")
+        for name, res in executor.map_cells(_experiment_cell, options, cells):
+            walls[name] = float(res["wall_s"])
+            say(f"== {name} done ({res['wall_s']:.1f} s on a worker)")
+    return walls

@@ -116,3 +116,62 @@ def test_terminate_stops_busy_workers_at_once():
     assert all(not p.is_alive() for p in workers)
     ex.terminate()  # idempotent
     ex.close()
+
+
+# --------------------------------------------------------------------------- many runs
+class _ToyExperiment:
+    """A stand-in experiment module: NAME, Config, main (a grid of two toy cells)."""
+
+    def __init__(self, name):
+        import dataclasses
+
+        from goalbayes.workflow import ExperimentConfig
+
+        @dataclasses.dataclass(frozen=True)
+        class Config(ExperimentConfig):
+            scale: float = 1.0
+
+        self.NAME, self.Config, self.__name__ = name, Config, __name__
+
+    def main(self, config, run):
+        got = run.grid(_toy_cell, {"scale": config.scale}, CELLS[:2], name="toy")
+        return {"x0": float(got["c00"]["x"][0]), "pid": os.getpid()}
+
+
+_TOYS = {n: _ToyExperiment(n) for n in ("big", "small", "third")}
+
+
+class _InProcessPool(ProcessExecutor):
+    """A two-worker pool whose cells run here, in order (what is sent where, no spawn)."""
+
+    def map_cells(self, fn, shared, cells):
+        self.sent = [*getattr(self, "sent", []), (fn.__name__, [k for k, _ in cells])]
+        return SerialExecutor().map_cells(fn, shared, cells)
+
+
+def test_execute_many_puts_cells_and_whole_experiments_on_the_pool(tmp_path, monkeypatch):
+    import json
+
+    from goalbayes.workflow import runner
+    from goalbayes.workflow.runner import RunOptions, execute_many
+
+    monkeypatch.setattr(runner, "_import_experiment", lambda n: _TOYS[n.split(":")[1]])
+    for name, toy in _TOYS.items():
+        toy.__name__ = f"toy:{name}"
+    jobs = [(t, t.Config(scale=2.0), tmp_path / n) for n, t in _TOYS.items()]
+    options = RunOptions(record={"executor": "processes", "workers": 2})
+    pool = _InProcessPool(2)
+    walls = execute_many(jobs, options, pool, in_cells={"big"}, announce=lambda s: None)
+    assert set(walls) == set(_TOYS)
+    # "big" here with its cells on the pool, then "small" and "third" each one cell
+    assert pool.sent == [("_toy_cell", ["c00", "c01"]), ("_experiment_cell", ["small", "third"])]
+    ref = dict(SerialExecutor().map_cells(_toy_cell, {"scale": 2.0}, CELLS[:1]))["c00"]["x"][0]
+    for name in _TOYS:
+        man = json.loads((tmp_path / name / "manifest.json").read_text())
+        summ = json.loads((tmp_path / name / "summary.json").read_text())
+        assert man["executor"] == "processes" and summ["x0"] == ref  # same numbers anywhere
+        assert ("whole experiment" in man["placement"]) == (name != "big")
+    # serially (or a single whole experiment): the plain loop, nothing sent as a whole
+    serial = _InProcessPool(1)
+    execute_many(jobs[:2], RunOptions(fresh=True), serial, in_cells={"big"}, announce=print)
+    assert all(fn == "_toy_cell" for fn, _ in serial.sent)
