@@ -83,9 +83,16 @@ class Config(GoalTableConfig):
         abc_quantile: Accepted fraction of rejection ABC (in (0, 1)).
     """
 
+    # The default is reproduce-sized (what `goalbayes reproduce` runs, about a minute of
+    # CPU): one barrier, the same body, one demonstration of each kind, goalbayes, NPE and
+    # ABC at goalbayes' own budget of 400 simulations, no second simulation seed. The
+    # study of issue 24 (16 demonstrations, 5 methods, 2 budgets; an hour of CPU; the
+    # numbers of notes/peers_report.md) is configs/peer_comparison.toml.
     # Smoke-only settings (seconds-long CI runs, no reported number): short movements,
-    # 2 candidates per goal, K 10, M <= 3, a coarse grid, 2 training epochs, 30 simulations.
+    # 2 candidates per goal, K 10, M <= 3, a coarse grid, 2 training epochs, 30 simulations,
+    # every method.
     SMOKE = {
+        "methods": METHODS,
         "n_neighbors": 10,
         "theta_mins": (math.pi / 8,),
         "conditions": ("same",),
@@ -119,14 +126,14 @@ class Config(GoalTableConfig):
     }
 
     seed: int = 14000
-    theta_mins: tuple[float, ...] = (math.pi / 8, math.pi / 6)
-    conditions: tuple[str, ...] = ("same", "noisy", "mass4", "length2")
+    theta_mins: tuple[float, ...] = (math.pi / 8,)
+    conditions: tuple[str, ...] = ("same",)
     demos_per_kind: int = 1
     sensor_sd: float = 0.02
-    methods: tuple[str, ...] = METHODS
-    budgets: tuple[int, ...] = (400, 4000)
+    methods: tuple[str, ...] = ("dof", "npe", "abc")
+    budgets: tuple[int, ...] = (400,)
     big_budget_methods: tuple[str, ...] = ("npe", "abc")
-    w1_demos: int = 1
+    w1_demos: int = 0
     w1_conditions: tuple[str, ...] = ("same",)
     w1_methods: tuple[str, ...] = ("dof", "npe", "abc")
     restricted_methods: tuple[str, ...] = ("nle", "npe_embed")
