@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 from scipy import stats
 
+from goalbayes.dimension.neighbors import usable_threads
 from goalbayes.studies.completion.bodies import imitator_plan, pooled_demo_likelihood
 from goalbayes.studies.completion.cells import (
     ImitatorPlan,
@@ -204,25 +206,37 @@ def completion_study(config: CompletionConfig, run: Any, timer: Timer, *, name: 
             results.update(run.grid(counts_cell, likelihood, cells, name=name))
         for cond in plain:
             keys[cond] = [k for k, _ in cells if k.startswith(f"{cond}-")]
-    for cond in config.conditions:
-        plan = plans[cond]
-        if plan is None:
-            continue
-        cells = candidate_cells(
-            config, run.cache, cond, candidate_seed(config, cond, None), plan=plan
+    invariant = [c for c in config.conditions if plans[c] is not None]
+    cells_of = {
+        c: candidate_cells(config, run.cache, c, candidate_seed(config, c, None), plan=plans[c])
+        for c in invariant
+    }
+    pooled = [c for c in invariant if "alphabet" in plans[c].measures]
+
+    def pooled_alphabet(cond: str) -> DoFLikelihood:
+        return pooled_demo_likelihood(
+            config,
+            likelihood,
+            demo_likelihood_fields(config),
+            demo,
+            cond,
+            [c for _, c in cells_of[cond]],
+            run.cache,
         )
-        liks[cond] = likelihood
-        if "alphabet" in plan.measures:
-            with timer("pooled_alphabet"):
-                liks[cond] = pooled_demo_likelihood(
-                    config,
-                    likelihood,
-                    demo_likelihood_fields(config),
-                    demo,
-                    cond,
-                    [c for _, c in cells],
-                    run.cache,
-                )
+
+    if pooled:
+        # The bodies' pooled alphabets are independent fits, made here before their grids:
+        # in threads (numpy's kernels release the GIL), the same fits in any order.
+        with timer("pooled_alphabet"):
+            threads = usable_threads(None, len(pooled))
+            if threads > 1:
+                with ThreadPoolExecutor(max_workers=threads) as pool:
+                    fitted = dict(zip(pooled, pool.map(pooled_alphabet, pooled), strict=True))
+            else:
+                fitted = {c: pooled_alphabet(c) for c in pooled}
+    for cond in invariant:
+        cells = cells_of[cond]
+        liks[cond] = fitted[cond] if cond in pooled else likelihood
         with timer("grid_wall"):
             results.update(
                 run.grid(counts_cell, liks[cond], cells, name=f"{name}-{cond}-invariant")
