@@ -188,8 +188,10 @@ def _process_init(parent: int | None = None) -> None:
         _watch_parent(parent)
 
 
-def _process_call(fn: CellFn, shared: Any, key: str, args: Any) -> Cell:
-    return key, fn(shared, args)
+def _process_call(fn: CellFn, shared: Any, key: str, args: Any) -> tuple[str, Any, float]:
+    start = time.process_time()
+    out = fn(shared, args)
+    return key, out, time.process_time() - start
 
 
 class ProcessExecutor(Executor):
@@ -213,6 +215,8 @@ class ProcessExecutor(Executor):
         methods = mp.get_all_start_methods()
         self.start_method = start_method or ("forkserver" if "forkserver" in methods else "spawn")
         self._pool: cf.ProcessPoolExecutor | None = None
+        #: CPU seconds the workers spent in finished cells (for the run's manifest).
+        self.cpu_s = 0.0
 
     def _get_pool(self, fn: CellFn) -> cf.ProcessPoolExecutor:
         if self._pool is None:
@@ -234,7 +238,9 @@ class ProcessExecutor(Executor):
         futures = [pool.submit(_process_call, fn, shared, key, args) for key, args in cells]
         try:
             for fut in cf.as_completed(futures):
-                yield fut.result()
+                key, out, cpu = fut.result()
+                self.cpu_s += cpu
+                yield key, out
         finally:
             for fut in futures:
                 fut.cancel()

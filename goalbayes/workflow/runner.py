@@ -215,12 +215,19 @@ def execute(
                 )
         run.write_json("config.json", effective)
         method = method_record(config)  # before the run: a failing method() costs nothing
-        start = time.perf_counter()
+        start, cpu0 = time.perf_counter(), time.process_time()
+        workers0 = getattr(executor, "cpu_s", None)
         started = _dt.datetime.now(_dt.UTC).isoformat()
         summary = dict(main(config, run))
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
         run.write_json("summary.json", summary)
         extra: dict[str, Any] = {"cells": dict(run.cell_stats), "files": run.ledger.files()}
+        # CPU seconds: this process's, and its cells' on the workers of a process pool (on
+        # a shared machine the wall time depends on the load, these much less)
+        extra["cpu_time_s"] = round(cpu, 3)
+        if workers0 is not None:
+            extra["worker_cpu_time_s"] = round(executor.cpu_s - workers0, 3)
+        extra["loadavg"] = [round(x, 2) for x in os.getloadavg()]
         if method is not None:
             extra["method"] = method
         if executor is not None:
