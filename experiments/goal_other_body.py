@@ -74,8 +74,8 @@ class Config(GoalEngineConfig):
     Attributes:
         num_seeds: Demonstration seeds per condition (``seed, seed + 1, ...``; 1 keeps
             ``goalbayes reproduce`` short, the held-out run sets 20).
-        (The defaults of ``thetas``, ``bodies`` and ``arm_reference`` are reproduce-sized
-        too; configs/goal_other_body.toml is the held-out study.)
+        (The defaults of ``thetas``, ``bodies``, ``arm_bodies`` and ``arm_reference`` are
+        reproduce-sized too; configs/goal_other_body.toml is the held-out study.)
         thetas: The barriers theta_min of the demonstrator and the imitators (rad).
         bodies: Imitator pendulums: any of same, mass4, length2.
         invariance_measures: The measures (any of alphabet, noise, time).
@@ -108,22 +108,24 @@ class Config(GoalEngineConfig):
         "max_components": 3,
         "thetas": (math.pi / 8,),
         "bodies": ("mass4",),
+        "arm_bodies": ((0.35, 0.35),),
         "arm_reference": False,
         "arm_goals": (0.34, 0.46, 3),
         "arm_duration": 7.0,
         "arm_transient": 1.0,
     }
 
-    # The default is reproduce-sized (about 50 s of CPU instead of 160 s): one seed, one
-    # barrier, the two imitators of other bodies and the other arm; the same-body and
-    # same-arm references, the second barrier and 20 seeds per condition are the held-out
-    # study of configs/goal_other_body.toml.
+    # The default is reproduce-sized (about 30 s of CPU instead of 160 s): one seed, one
+    # barrier, the two pendulums of other bodies; the same-body and arm imitators, the
+    # second barrier and 20 seeds per condition are the held-out study of
+    # configs/goal_other_body.toml (the arm's own experiments are arm_recognition and
+    # arm_completion).
     num_seeds: int = 1
     thetas: tuple[float, ...] = (math.pi / 8,)
     bodies: tuple[str, ...] = ("mass4", "length2")
     invariance_measures: tuple[str, ...] = ("alphabet", "noise", "time")
     alphabet_share: float = 1.0
-    arm_bodies: tuple[tuple[float, float], ...] = ((0.35, 0.35),)
+    arm_bodies: tuple[tuple[float, float], ...] = ()
     arm_reference: bool = False
     arm_goal_failed: float = 0.5
     arm_goals: tuple[float, float, int] = (0.30, 0.52, 12)
