@@ -81,21 +81,22 @@ REPRODUCE_IN_CELLS: frozenset[str] = frozenset(
     {"fig06_recognition", "fig10_completion", "fig11_hypothetical_bounds"}
 )
 
-#: Rough serial seconds of each experiment of :data:`REPRODUCE` at its default config
-#: (benchmarks/profiles/, this 2-core machine, idle): the longest whole experiments go to
-#: the workers first, so that the two finish close together.
+#: Rough seconds of each experiment of :data:`REPRODUCE` at its default config on one
+#: single-threaded worker (a cold `goalbayes reproduce` on this 2-core machine, relative
+#: to each other: the load was high), so that the longest whole experiments go to the
+#: workers first and the two finish close together.
 REPRODUCE_SECONDS: dict[str, float] = {
-    "fig04_demonstrations": 4,
+    "fig04_demonstrations": 3,
     "fig06_recognition": 130,
     "fig10_completion": 40,
     "fig11_hypothetical_bounds": 32,
-    "fig12_single_shot": 5,
+    "fig12_single_shot": 6,
     "fig13_irl": 3,
-    "model_comparison": 34,
-    "arm_recognition": 25,
-    "arm_completion": 23,
-    "goal_other_body": 40,
-    "peer_comparison": 40,
+    "model_comparison": 55,
+    "arm_recognition": 95,
+    "arm_completion": 57,
+    "goal_other_body": 66,
+    "peer_comparison": 30,
 }
 
 
