@@ -447,7 +447,13 @@ def execute_many(
     if rest:
         cells = [(module.NAME, (module.__name__, config, str(out))) for module, config, out in rest]
         say(f"== {', '.join(k for k, _ in cells)} (on {executor.workers} workers)")
-        for name, res in executor.map_cells(_experiment_cell, options, cells):
-            walls[name] = float(res["wall_s"])
-            say(f"== {name} done ({res['wall_s']:.1f} s on a worker)")
+        try:
+            for name, res in executor.map_cells(_experiment_cell, options, cells):
+                walls[name] = float(res["wall_s"])
+                say(f"== {name} done ({res['wall_s']:.1f} s on a worker)")
+        except KeyboardInterrupt:
+            # A whole experiment can take minutes: stop the workers now rather than after
+            # it (the cells each finished are stored, so a rerun resumes from them).
+            executor.terminate()
+            raise
     return walls
