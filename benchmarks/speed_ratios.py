@@ -10,7 +10,8 @@ Parts (``--parts``; all by default but ``reproduce``):
   (old, new, old, new, ...; ``--repeats`` pairs) after one untimed warm-up call, so both
   see the same load; the posteriors must be identical (max abs weight difference printed).
 * ``tv``: the posterior of both paths on ``--tv-seeds`` held-out demonstrations
-  (``Config(seed=s)``: the first half goal-failed, the second goal-achieved): the total
+  (``Config(seed=s)``: goal-failed below ``--tv-achieved-from``, goal-achieved from it;
+  default 17000-17004 and 17005-17009): the total
   variation distance between the two, per seed (issue 28 asks TV <= 0.01).
 * ``fig06``: ``--fig06-cells`` replicate cells of Fig. 6 (its default config) one after
   another in this process against the same cells on a two-worker
@@ -127,15 +128,15 @@ def part_infer_goal(repeats: int) -> dict[str, Any]:
     }
 
 
-def part_tv(first: int, last: int) -> dict[str, Any]:
-    """TV between the old and new path's posterior on held-out demonstrations."""
+def part_tv(first: int, last: int, achieved_from: int) -> dict[str, Any]:
+    """TV between the old and new path's posterior on held-out demonstrations (goal-failed
+    below seed ``achieved_from``, goal-achieved from it on)."""
     from goalbayes.experiments import goal_posterior as job
 
     seeds = list(range(first, last + 1))
-    half = len(seeds) // 2
     rows = []
-    for i, s in enumerate(seeds):
-        goal = job.Config().demo_goal if i < half else job.Config().theta_min
+    for s in seeds:
+        goal = job.Config().demo_goal if s < achieved_from else job.Config().theta_min
         call = _goal_call(s, goal)
         with old_symbols(True):
             old, t_old = _timed(call)
@@ -202,6 +203,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--parts", nargs="+", choices=PARTS, default=list(PARTS[:3]))
     parser.add_argument("--repeats", type=int, default=3, help="old/new pairs of infer_goal")
     parser.add_argument("--tv-seeds", type=int, nargs=2, default=(17000, 17009))
+    parser.add_argument(
+        "--tv-achieved-from", type=int, default=17005, help="first goal-achieved seed"
+    )
     parser.add_argument("--fig06-cells", type=int, default=4)
     parser.add_argument("--out", default="runs/bench/speed_ratios.json")
     args = parser.parse_args(argv)
@@ -214,7 +218,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                   f"{r['ratio_new_over_old']:.2f}; max |weight diff| "
                   f"{r['max_abs_weight_difference']:.3g}", flush=True)  # fmt: skip
         if "tv" in args.parts:
-            r = result["tv"] = part_tv(*args.tv_seeds)
+            r = result["tv"] = part_tv(*args.tv_seeds, args.tv_achieved_from)
             print(f"TV old vs new, seeds {args.tv_seeds[0]}-{args.tv_seeds[1]}: max "
                   f"{r['max_tv']:.3g}", flush=True)  # fmt: skip
         if "fig06" in args.parts:
