@@ -8,25 +8,36 @@ G = theta_min) and both barriers (pi/8, pi/6). :func:`~goalbayes.models.goal.inf
 runs with its defaults (grid engine, the shared method, ``sensor="estimate"``), so the
 sensor is estimated from the recording, as a user's run would.
 
+Lab files (the ``_jitter`` and ``_gaps1pct`` conditions) take the real path of a user's
+file: the recording is written as a lab exports it (a CSV ``time,theta`` with the
+timestamps of the samples the sensor actually took, in microseconds, and the angle to 9
+decimals), read back by :func:`goalbayes.sim.io.load_series` (which resamples jittered
+timestamps onto the uniform grid and fills short gaps by a cubic spline, and warns about
+the gaps) and wrapped by :func:`goalbayes.sim.io.as_demonstration`:
+
+* **jitter**: sampling instants ``k dt + u_k``, ``u_k`` uniform in +-:data:`JITTER` s
+  (+-1 ms: 5 % of a 50-Hz interval), the angle read there from the body's movement
+  (cubic spline through its 0.01-s steps) before noise and rounding;
+* **gaps**: each sample dropped with probability :data:`DROP` (1 %), independently (so
+  gaps of 1, rarely 2 or 3 samples).
+
 Per row (JSON lines, appended as they finish so an interrupted run keeps what it did):
 condition, seed, barrier, kind, P(G < theta_min), the estimated sensor, the recording check
-and whether a :class:`~goalbayes.sim.sensor.SensorWarning` was raised.
+and whether a :class:`~goalbayes.sim.sensor.SensorWarning` was raised (and, for lab files,
+the reader's own warnings).
 
 Targets: the side answer right (goal-failed P >= 0.95, goal-achieved P <= 0.2) on >= 95 %
-for conditions up to 2 mrad, 12-bit, 50 Hz; beyond that a confident wrong side (P of the
-wrong side >= 0.95) on <= 1 %, and the warning wherever the answer is vague. ``--summary``
-prints the table with Wilson 95 % intervals.
+for conditions up to 2 mrad, 12-bit, 50 Hz, jitter and gaps; beyond that (5 mrad, 20 Hz)
+a confident wrong side (P of the wrong side >= 0.95) on <= 1 %, and the warning wherever
+the answer is vague. ``--summary`` prints the table with Wilson 95 % intervals.
 
-TODO(issue 23): timestamp jitter and 1 % dropped samples are not in the corpus yet; the
-lab-file reader of goalbayes/sim/io.py now resamples jittered timestamps and fills short
-gaps, so these conditions can be written through it (load_series) and added here.
-
-Seeds (docs/seeds.md): 13000-13999 is issue 23's held-out block (only reported); settings
-were chosen on 4000-4999. Demonstration seed ``s``; sensor noise seed ``s + 700000``;
-candidate seed ``s + 500000``.
+Seeds (docs/seeds.md): 13000-13999 is issue 23's held-out block (only reported; 13000-13019
+used in the first round, 13100- in the second); settings were chosen on 4000-4999.
+Demonstration seed ``s``; sensor noise seed ``s + 700000``; timing (jitter, drops) seed
+``s + 800000``; candidate seed ``s + 500000``.
 
 Run (in the background): ``nice -n 10 python -m benchmarks.recordings_corpus --seeds
-13000-13004 --out benchmarks/results/recordings_corpus.jsonl``; then ``--summary FILE``.
+13100-13104 --out benchmarks/results/recordings_corpus.jsonl``; then ``--summary FILE``.
 """
 
 from __future__ import annotations
@@ -34,6 +45,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -47,37 +59,118 @@ from goalbayes.sim.sensor import Sensor, SensorWarning, bits_to_step
 
 CANDIDATE_OFFSET = 500000
 NOISE_OFFSET = 700000
+TIMING_OFFSET = 800000
 BARRIERS = {"pi/8": math.pi / 8, "pi/6": math.pi / 6}
-#: name -> (noise mrad, bits, rate Hz, seconds, inside the first target's region)
+#: Timestamp jitter (s) of the ``_jitter`` conditions: uniform in +-JITTER.
+JITTER = 1e-3
+#: Fraction of samples dropped in the ``_gaps1pct`` conditions.
+DROP = 0.01
+#: name -> (noise mrad, bits, rate Hz, seconds, inside the first target's region, lab file)
 CONDITIONS = {
-    "clean16_100Hz_60s": (0.0, 16, 100, 60.0, True),
-    "1mrad_12bit_50Hz_60s": (1.0, 12, 50, 60.0, True),
-    "2mrad_12bit_50Hz_60s": (2.0, 12, 50, 60.0, True),
-    "2mrad_12bit_50Hz_20s": (2.0, 12, 50, 20.0, True),
-    "2mrad_12bit_50Hz_120s": (2.0, 12, 50, 120.0, True),
-    "0.5mrad_10bit_50Hz_60s": (0.5, 10, 50, 60.0, False),
-    "5mrad_12bit_20Hz_60s": (5.0, 12, 20, 60.0, False),
-    "5mrad_12bit_100Hz_60s": (5.0, 12, 100, 60.0, False),
+    "clean16_100Hz_60s": (0.0, 16, 100, 60.0, True, None),
+    "1mrad_12bit_50Hz_60s": (1.0, 12, 50, 60.0, True, None),
+    "2mrad_12bit_50Hz_60s": (2.0, 12, 50, 60.0, True, None),
+    "2mrad_12bit_50Hz_60s_jitter": (2.0, 12, 50, 60.0, True, "jitter"),
+    "2mrad_12bit_50Hz_60s_gaps1pct": (2.0, 12, 50, 60.0, True, "gaps"),
+    "2mrad_12bit_50Hz_20s": (2.0, 12, 50, 20.0, True, None),
+    "2mrad_12bit_50Hz_120s": (2.0, 12, 50, 120.0, True, None),
+    "0.5mrad_10bit_50Hz_60s": (0.5, 10, 50, 60.0, False, None),
+    "5mrad_12bit_50Hz_60s": (5.0, 12, 50, 60.0, False, None),
+    "5mrad_12bit_20Hz_60s": (5.0, 12, 20, 60.0, False, None),
+    "5mrad_12bit_100Hz_60s": (5.0, 12, 100, 60.0, False, None),
 }
 
 
-def recording(seed: int, theta_min: float, goal: float, condition: str):
-    """One demonstration recorded through the condition's sensor."""
-    noise, bits, rate, seconds, _ = CONDITIONS[condition]
-    body = Pendulum(theta_min=theta_min)
-    traj = simulate(
-        body, EnergyController(goal), duration=seconds + 10.0, dt=0.01, num_trials=1,
-        seed=seed, backend="numba",
+def movement(seed: int, theta_min: float, goal: float, seconds: float):
+    """The body's movement (0.01-s steps, 10 s dropped) behind one demonstration."""
+    return simulate(
+        Pendulum(theta_min=theta_min), EnergyController(goal), duration=seconds + 10.0,
+        dt=0.01, num_trials=1, seed=seed, backend="numba",
     ).drop(10.0)  # fmt: skip
+
+
+def recording(seed: int, theta_min: float, goal: float, condition: str):
+    """One demonstration recorded through the condition's sensor (in memory)."""
+    noise, bits, rate, seconds, _, _ = CONDITIONS[condition]
+    traj = movement(seed, theta_min, goal, seconds)
     sensor = Sensor(1.0 / rate, noise * 1e-3, bits_to_step(bits))
     return sensor.observe(traj, seed=seed + NOISE_OFFSET), sensor
+
+
+def lab_samples(
+    traj, sensor: Sensor, kind: str, seed: int, *, jitter: float = JITTER, drop: float = DROP
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(time, theta)`` as a lab's sensor takes them: jittered instants or dropped samples.
+
+    Args:
+        traj: The body's movement (one trial, at its 0.01-s step).
+        sensor: Interval, noise and rounding of the recording.
+        kind: ``"jitter"`` (each instant ``k dt + u``, ``u`` uniform in +-``jitter`` s; the
+            angle read there by a cubic spline through the movement's steps) or ``"gaps"``
+            (each sample dropped with probability ``drop``; never the first or last).
+        seed: Seed of the timing and of the sensor noise (two streams).
+
+    Returns:
+        The timestamps (s) and the recorded angles (rad, noise and rounding applied).
+    """
+    from scipy.interpolate import CubicSpline
+
+    t_body = traj.time.numpy()
+    th_body = traj.theta.numpy()[0]
+    n = int(math.floor((t_body[-1] - t_body[0]) / sensor.interval + 1e-9)) + 1
+    t = t_body[0] + sensor.interval * np.arange(n)
+    rng = np.random.default_rng(np.random.SeedSequence([seed, TIMING_OFFSET]))
+    keep = np.ones(n, dtype=bool)
+    if kind == "jitter":
+        t = np.clip(t + rng.uniform(-jitter, jitter, n), t_body[0], t_body[-1])
+    elif kind == "gaps":
+        keep[1:-1] = rng.random(n - 2) >= drop
+    else:
+        raise ValueError(f"kind must be 'jitter' or 'gaps', got {kind!r}")
+    theta = CubicSpline(t_body, th_body)(t)
+    noise = np.random.default_rng(np.random.SeedSequence([seed, NOISE_OFFSET]))
+    theta = theta + sensor.noise_sd * noise.standard_normal(n)
+    if sensor.quantisation > 0:
+        theta = sensor.quantisation * np.round(theta / sensor.quantisation)
+    return t[keep], theta[keep]
+
+
+def write_lab_csv(path: Path, time_s: np.ndarray, theta: np.ndarray) -> None:
+    """A lab's export: ``time,theta`` with microsecond timestamps and 9-decimal angles."""
+    rows = "".join(f"{a:.6f},{b:.9f}\n" for a, b in zip(time_s, theta, strict=True))
+    path.write_text("time,theta\n" + rows, encoding="utf-8")
+
+
+def lab_recording(seed: int, theta_min: float, goal: float, condition: str, folder: Path):
+    """A demonstration through a lab file: written, read back by the reader, wrapped.
+
+    Returns:
+        ``(demonstration, true sensor, the reader's warnings, file)``.
+    """
+    from goalbayes.sim.io import as_demonstration, load_series
+
+    noise, bits, rate, seconds, _, kind = CONDITIONS[condition]
+    sensor = Sensor(1.0 / rate, noise * 1e-3, bits_to_step(bits))
+    t, th = lab_samples(movement(seed, theta_min, goal, seconds), sensor, kind, seed)
+    path = folder / f"{condition}_{seed}_{theta_min:.4f}_{goal:.4f}.csv"
+    write_lab_csv(path, t, th)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        time_s, theta = load_series(path, body=Pendulum(theta_min=theta_min))
+    said = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
+    return as_demonstration(time_s, theta, theta_min=theta_min), sensor, said, path
 
 
 def run_one(seed: int, barrier: str, kind: str, condition: str) -> dict:
     tm = BARRIERS[barrier]
     goal = 0.0 if kind == "goal_failed" else tm
-    demo, true_sensor = recording(seed, tm, goal, condition)
+    reader: list[str] = []
     t0 = time.perf_counter()
+    if CONDITIONS[condition][5] is None:
+        demo, true_sensor = recording(seed, tm, goal, condition)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            demo, true_sensor, reader, _ = lab_recording(seed, tm, goal, condition, Path(tmp))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SensorWarning)
         post = infer_goal(demo, seed=seed + CANDIDATE_OFFSET)
@@ -97,6 +190,8 @@ def run_one(seed: int, barrier: str, kind: str, condition: str) -> dict:
         "recording_check": post.settings.get("recording_check"),
         "warned": bool(warned),
         "warning": warned[0] if warned else None,
+        "reader_warnings": reader,
+        "dt": float(demo.dt),
         "seconds": time.perf_counter() - t0,
     }
 

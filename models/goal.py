@@ -48,6 +48,8 @@ from goalbayes.models.goal_table import (
     LikelihoodTable,
     TransitionRows,
     build_likelihood_table,
+    effective_counts,
+    smooth_over_goals,
     swing_observations,
 )
 from goalbayes.models.inputs import Request, observables, with_barrier
@@ -57,7 +59,7 @@ from goalbayes.models.registry import GOAL_MODELS, MODELS, GoalModel, user_model
 from goalbayes.names import ENGINES
 from goalbayes.sim import Body, Pendulum, Trajectory, one_trial
 from goalbayes.sim.io import check_infer_arguments
-from goalbayes.sim.sensor import recording_check, warn_if_cannot_tell
+from goalbayes.sim.sensor import CONFIDENT, dm_scores, recording_check, warn_if_cannot_tell
 
 __all__ = [
     "DEFAULT_GOAL_MAX",
@@ -229,16 +231,76 @@ def infer_goal(
 
 def _check_recording(post: GoalPosterior, table: LikelihoodTable, seed: int) -> None:
     """Can this recording tell the sides apart? Records the check and warns if not
-    (:func:`~goalbayes.sim.sensor.recording_check`, docs/science.md §4.6)."""
+    (:func:`~goalbayes.sim.sensor.recording_check` and :func:`holdout_check`, docs/science.md
+    §4.6): ``power`` is the smaller of the two checks' powers."""
     if list(table.axes) != ["G"]:
         return
     tm = float(table.info.get("body", {}).get("theta_min", 0.0))
     check = recording_check(
         table.concentration, table.axes["G"], tm, table.observation_counts, seed=seed
     )
+    if check:
+        held = holdout_check(table, tm)
+        check |= held
+        if held:
+            check["power"] = min(check["power"], held["holdout_power"])
     post.settings["recording_check"] = check
     prior_below = float(post.prior_weights[post.infeasible(post.prior_values)].sum())
     warn_if_cannot_tell(post.prob_infeasible(), check, table.info.get("sensor"), prior_below)
+
+
+def holdout_check(table: LikelihoodTable, theta_min: float) -> dict[str, float]:
+    """The recording check with the table's own sampling error: candidates held out.
+
+    :func:`~goalbayes.sim.sensor.recording_check` draws its synthetic demonstrations from
+    the table's concentrations, so it takes the table's chains for the truth: with few
+    candidates per goal, differences between the sides that are only the candidates'
+    Monte-Carlo noise look like evidence, and its power is optimistic. Here each candidate
+    trial ``t`` in turn is a demonstration of known goal: the table is made again from
+    the other trials (the same effective counts, pooling over goals and pseudocount as
+    :func:`~goalbayes.models.goal_table.assemble_table`), and trial ``t``'s counts at the
+    grid's smallest goal (goal-failed) and at its first goal at or above the barrier
+    (goal-achieved) are scored on it (uniform prior, the shared-chain likelihood of their
+    totals). Nothing is simulated; a held-out trial is a real draw of the imitator's
+    movement, so the table's sampling error enters as it does for the demonstration.
+
+    Args:
+        table: A pendulum's table over ``G`` alone, with its ``trial_counts``.
+        theta_min: The barrier.
+
+    Returns:
+        ``{"holdout_power_failed", "holdout_power_achieved", "holdout_power",
+        "holdout_wrong", "holdout_trials"}``: the fractions of held-out trials with a
+        confident right side (P >= :data:`~goalbayes.sim.sensor.CONFIDENT`), the smaller
+        of the two, the fraction with a confident wrong side, and the number of trials;
+        an empty dict without trial counts, with fewer than 2 trials or goals on one side
+        only.
+    """
+    c = table.trial_counts
+    g = np.asarray(table.axes["G"], dtype=np.float64)
+    below = g < theta_min - 1e-9
+    if c is None or c.ndim != 4 or c.shape[1] < 2 or not below.any() or below.all():
+        return {}
+    pseudo = float(table.info["pseudocount"])
+    bandwidth = float(table.info["goal_bandwidth"])
+    kinds = np.array([0, int(np.flatnonzero(~below)[0])])
+    p_below = np.empty((c.shape[1], 2))
+    for t in range(c.shape[1]):
+        eff, _ = effective_counts(np.delete(c, t, axis=1), pseudo)
+        conc = pseudo + smooth_over_goals(eff, g, None, bandwidth, side=below)
+        ll = dm_scores(conc, c[kinds, t])  # (2, n_G)
+        w = np.exp(ll - ll.max(-1, keepdims=True))
+        p_below[t] = (w * below).sum(-1) / w.sum(-1)
+    right = np.stack([p_below[:, 0] >= CONFIDENT, p_below[:, 1] <= 1 - CONFIDENT], 1)
+    wrong = np.stack([p_below[:, 0] <= 1 - CONFIDENT, p_below[:, 1] >= CONFIDENT], 1)
+    out = {
+        "holdout_power_failed": float(right[:, 0].mean()),
+        "holdout_power_achieved": float(right[:, 1].mean()),
+        "holdout_wrong": float(wrong.mean()),
+        "holdout_trials": int(c.shape[1]),
+    }
+    out["holdout_power"] = min(out["holdout_power_failed"], out["holdout_power_achieved"])
+    return out
 
 
 def _declaration(model: str | Callable[..., Any]) -> GoalModel:

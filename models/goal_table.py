@@ -326,6 +326,9 @@ class LikelihoodTable:
         info: Settings (body, seeds, lags, inflation, implied tempering) of the run.
         kinematic: The turning points of the same swings and candidates
             (:class:`~goalbayes.models.kinematic.KinematicTable`).
+        trial_counts: ``(*grid, T, M, M)`` each candidate trial's transition counts, from
+            which the concentrations were made (``None`` for a refined table); the
+            recording check holds one trial out at a time with them.
     """
 
     axes: dict[str, np.ndarray]
@@ -335,6 +338,7 @@ class LikelihoodTable:
     tempering: float = 1.0
     info: dict[str, Any] = field(default_factory=dict)
     kinematic: KinematicTable | None = None
+    trial_counts: np.ndarray | None = None
 
     @property
     def n_obs(self) -> int:
@@ -354,7 +358,7 @@ class LikelihoodTable:
             raise ValueError(f"tempering must be in (0, 1], got {tempering!r}")
         return LikelihoodTable(
             self.axes, self.concentration, self.log_lik, self.observation_counts,
-            float(tempering), dict(self.info), self.kinematic,
+            float(tempering), dict(self.info), self.kinematic, self.trial_counts,
         )  # fmt: skip
 
     def refine(self, factor: int = 10, axis: str = "G") -> LikelihoodTable:
@@ -757,7 +761,7 @@ def assemble_table(
     ll = dm_log_lik(conc, obs)
     return LikelihoodTable(
         dict(axes), conc.reshape(*shape, m, m), ll.reshape(*shape, obs.shape[0]), obs,
-        float(tempering), out, kinematic,
+        float(tempering), out, kinematic, np.asarray(counts).reshape(*shape, -1, m, m),
     )  # fmt: skip
 
 

@@ -22,7 +22,9 @@ Lab files (timestamps with jitter, dropped samples):
   (:class:`scipy.interpolate.CubicSpline`). Cubic, not linear: a pendulum's angle is
   smooth, and a spline's error falls as ``dt**4`` where linear interpolation's falls as
   ``dt**2`` and flattens every peak, which adds exactly the small-scale error the
-  pointwise dimensions are sensitive to (issue 23).
+  pointwise dimensions are sensitive to (issue 23). The grid's interval is the
+  least-squares slope of time against sample number (:func:`sampling_interval`), not the
+  median step, and a warning says how large the jitter was.
 * **Gaps.** A step of about ``k dt`` (``k >= 2``; more than 1 + the tolerance) is
   ``k - 1`` dropped samples. Gaps of up to :data:`MAX_GAP_SAMPLES` dropped samples are
   filled by the same spline, with a warning naming how many and where. A longer gap is
@@ -251,6 +253,8 @@ def regularise(
                 f"{name}: the longest part between gaps has {time.size} samples; need >= "
                 f"{MIN_SAMPLES}"
             )
+    ratio = np.diff(time) / step
+    jitter = float(np.max(np.abs(ratio - np.maximum(np.rint(ratio), 1.0))))
     if missing.sum() > 0:
         where = np.flatnonzero(missing)
         first = int(where[0])
@@ -261,7 +265,7 @@ def regularise(
             UserWarning,
             stacklevel=3,
         )
-    target = step if dt is None else dt
+    target = sampling_interval(time, step) if dt is None else dt
     if target < step * (1 - UNIFORM_TOLERANCE):
         raise ValueError(
             f"{name}: dt = {target:.3g} s is finer than the series' interval {step:.3g} s; "
@@ -275,8 +279,38 @@ def regularise(
             f"{name}: resampled at dt = {target:.3g} s the series has {n} samples; need >= "
             f"{MIN_SAMPLES}"
         )
+    if jitter > UNIFORM_TOLERANCE:
+        warnings.warn(
+            f"{name}: time steps differ from the interval by up to {jitter:.1%} (timestamp "
+            f"jitter); resampled onto a uniform {target:.6g}-s grid (cubic spline)",
+            UserWarning,
+            stacklevel=3,
+        )
     grid = time[0] + target * np.arange(n)
     return grid, CubicSpline(time, theta)(grid)
+
+
+def sampling_interval(time: np.ndarray, step: float) -> float:
+    """The sensor's interval (s) behind timestamps with jitter and gaps: a least-squares fit.
+
+    Each timestamp gets its sample number (every step counts ``max(1, round(step /
+    median))`` samples, so a gap counts its dropped samples), and the interval is the slope
+    of time against sample number. The median step alone errs by up to the jitter over a
+    few samples (0.1 % on a +-1-ms, 50-Hz series), and a grid at that interval drifts
+    against the samples by a whole interval within a minute, so the resampled angles are
+    read between samples, where the spline averages neighbouring noisy values: the noise
+    estimate fell to 0.8 times the truth (tuning seeds 4300-4305). The slope's error falls
+    as ``n**-1.5``.
+
+    Args:
+        time: ``(T,)`` strictly increasing timestamps (s).
+        step: Their median step (s).
+    """
+    k = np.concatenate([[0.0], np.cumsum(np.maximum(np.rint(np.diff(time) / step), 1.0))])
+    if k[-1] < 2:
+        return step
+    kc, tc = k - k.mean(), time - time.mean()
+    return float(np.dot(kc, tc) / np.dot(kc, kc))
 
 
 def _read_npz(path: Path, trial: int | None) -> tuple[np.ndarray, np.ndarray]:

@@ -80,8 +80,13 @@ _TRIM = 4.0
 _TRIM_VAR = 1.0 - 2 * _TRIM * math.exp(-0.5 * _TRIM**2) / math.sqrt(2 * math.pi) / math.erf(
     _TRIM / math.sqrt(2)
 )
+#: The gap quantile tried as the grid step when the smallest gap is off the grid.
+_GRID_QUANTILE = 0.1
 #: Blocks of the recording whose spread gives the noise estimate's standard error.
 _BLOCKS = 8
+#: Differences whose window has a sample within this many radians of the barrier are left
+#: out of the noise estimate (the clamps' kinks; chosen on tuning seeds 4100-4119).
+BARRIER_MARGIN = 0.02
 
 
 class SensorWarning(UserWarning):
@@ -332,6 +337,26 @@ def _robust_var(x: np.ndarray) -> float:
     return float(np.var(keep)) / _TRIM_VAR if keep.size > 1 else 0.0
 
 
+def _away_from_barrier(x: np.ndarray, theta_min: float, order: int) -> np.ndarray:
+    """The ``order``-th differences of ``x`` whose window keeps clear of the barrier.
+
+    At the barrier the body is clamped: a kink whose large differences span the ``order +
+    1`` samples of every window that touches it. Trimming removes only the largest of
+    them; the rest widen the distribution, more so as sensor noise raises the trimming
+    point (a goal-failed movement meets the barrier every swing: at 20 Hz a fifth of the
+    windows, and the estimate erred by up to 1.35 times the truth on tuning seeds). So
+    every window with a sample within :data:`BARRIER_MARGIN` of ``+-theta_min`` (or inside
+    it) is left out, in the recording as in the body's calibration. No barrier
+    (``theta_min`` 0): every difference is kept.
+    """
+    d = np.diff(x, n=order)
+    if theta_min <= 0 or d.size == 0:
+        return d
+    near = np.abs((x + np.pi) % (2 * np.pi) - np.pi) < theta_min + BARRIER_MARGIN
+    touched = np.convolve(near.astype(np.int64), np.ones(order + 1, np.int64), "valid") > 0
+    return d[~touched]
+
+
 def _white_gain(order: int) -> float:
     """Variance of the ``order``-th difference of unit white noise: ``C(2 order, order)``."""
     return float(math.comb(2 * order, order))
@@ -345,6 +370,9 @@ def quantisation_step(theta: np.ndarray) -> float:
     (within 5 % of it) and the median gap is at most 50 steps (a grid the movement visits
     densely). The step is then refined as the median of ``gap / round(gap / q0)``.
     Unquantised floats fail the test (their gaps are not multiples of the smallest one).
+    When the smallest gap fails, the gaps' 10th percentile is tried as ``q0``: a few
+    values off the grid (the reader's spline through 1 % dropped samples) split grid gaps
+    into arbitrary small ones, and the rest of the recording still lies on its grid.
     """
     v = np.unique(np.asarray(theta, dtype=np.float64).ravel())
     if v.size < 10:
@@ -354,12 +382,12 @@ def quantisation_step(theta: np.ndarray) -> float:
     gaps = gaps[gaps > 1e-12 * scale]  # float noise of a printed value
     if gaps.size < 10:
         return 0.0
-    q0 = float(gaps.min())
-    r = gaps / q0
-    on_grid = np.abs(r - np.round(r)) <= 0.05
-    if on_grid.mean() < 0.9 or float(np.median(r)) > 50:
-        return 0.0
-    return float(np.median(gaps[on_grid] / np.round(r[on_grid])))
+    for q0 in (float(gaps.min()), float(np.quantile(gaps, _GRID_QUANTILE))):
+        r = gaps / q0
+        on_grid = (np.abs(r - np.round(r)) <= 0.05) & (np.round(r) >= 1)
+        if on_grid.mean() >= 0.9 and float(np.median(r)) <= 50:
+            return float(np.median(gaps[on_grid] / np.round(r[on_grid])))
+    return 0.0
 
 
 @functools.lru_cache(maxsize=32)
@@ -402,7 +430,12 @@ def body_difference_var(
         backend="numba",
     ).drop(10.0)
     obs = sensor.observe(traj, seed=0).theta.numpy()
-    per = np.array([_robust_var(np.diff(x, n=order)) for x in obs.reshape(-1, obs.shape[-1])])
+    per = np.array(
+        [
+            _robust_var(_away_from_barrier(x, theta_min, order))
+            for x in obs.reshape(-1, obs.shape[-1])
+        ]
+    )
     return float(per.mean()), float(per.std(ddof=1))
 
 
@@ -449,8 +482,10 @@ def estimate_sensor(demonstration: Trajectory, *, body: Pendulum | None = None) 
     )
     gain = _white_gain(k)
 
+    tm = float(body.theta_min)
+
     def sigma2(x: np.ndarray) -> float:
-        return (_robust_var(np.diff(x, n=k)) - v_body) / gain - q * q / 12.0
+        return (_robust_var(_away_from_barrier(x, tm, k)) - v_body) / gain - q * q / 12.0
 
     est = sigma2(theta)
     blocks = [b for b in np.array_split(theta, _BLOCKS) if b.size > 4 * k]
@@ -459,7 +494,7 @@ def estimate_sensor(demonstration: Trajectory, *, body: Pendulum | None = None) 
     se = math.sqrt(se**2 + (v_body_sd / gain) ** 2)  # + the body share's own variability
     raw = math.sqrt(max(est, 0.0))
     noise = raw if est > 2.0 * se else 0.0
-    v_all = _robust_var(np.diff(theta, n=k))
+    v_all = _robust_var(_away_from_barrier(theta, tm, k))
     share = float(v_body / v_all) if v_all > 0 else 1.0
     return SensorEstimate(Sensor(dt, noise, q), raw, se, share)
 
@@ -514,7 +549,7 @@ CHECK_DRAWS = 100
 CONFIDENT = 0.95
 
 
-def _dm_scores(conc: np.ndarray, totals: np.ndarray) -> np.ndarray:
+def dm_scores(conc: np.ndarray, totals: np.ndarray) -> np.ndarray:
     """``(D, n_G)`` log p(X_d | G) of aggregated counts ``totals (D, M, M)`` (shared chain).
 
     Under the table's model every swing is a draw of the one uncertain chain, so the
@@ -576,7 +611,7 @@ def recording_check(
             for i, n in enumerate(rows):
                 if n > 0:
                     totals[d, i] = rng.multinomial(n, rng.dirichlet(conc[k, i]))
-        ll = _dm_scores(conc, totals)  # (D, n_G)
+        ll = dm_scores(conc, totals)  # (D, n_G)
         post = np.exp(ll - ll.max(-1, keepdims=True))
         p_below = (post * below).sum(-1) / post.sum(-1)
         right = p_below >= CONFIDENT if kind == "failed" else p_below <= 1 - CONFIDENT
@@ -599,7 +634,9 @@ def warn_if_cannot_tell(
     would help; when the power is itself confident (>= :data:`CONFIDENT`), it says the
     sensor is not the reason (e.g. an unconverged sampling engine). Also warns when the
     answer is confident but the check's power is below one half: a confident answer the
-    sensor cannot support. Silent when the
+    sensor cannot support. ``check["power"]`` is the smallest power the check knows of
+    (with :func:`goalbayes.models.goal.holdout_check`'s, which also sees the table's own
+    sampling error, when ``infer_goal`` ran it). Silent when the
     prior itself puts all its mass on one side (``prior_below`` 0 or 1: the prior, not the
     recording, answers the side question).
     """
@@ -617,6 +654,12 @@ def warn_if_cannot_tell(
         f"{100 * check['power_failed']:.0f} % (goal-failed) / "
         f"{100 * check['power_achieved']:.0f} % (goal-achieved) of simulated cases"
     )
+    if "holdout_trials" in check:  # the table's own sampling error (models.goal.holdout_check)
+        n = int(check["holdout_trials"])
+        power += (
+            f" and {round(n * check['holdout_power_failed'])}/{n} / "
+            f"{round(n * check['holdout_power_achieved'])}/{n} held-out candidate trials"
+        )
     if check["power"] < CONFIDENT:
         state = f"P(G < theta_min) = {p_below:.2f} is vague" if vague else "a confident side"
         msg = (

@@ -245,7 +245,9 @@ def test_infer_goal_observes_the_candidates_through_the_sensor(movement):
     rec = post.settings["sensor"]
     assert rec["estimated"] is True and rec["interval"] == pytest.approx(0.02)
     assert rec["noise_sd"] == pytest.approx(2e-3, rel=0.2)
-    assert set(post.settings["recording_check"]) == {"power", "power_failed", "power_achieved"}
+    assert {"power", "power_failed", "power_achieved", "holdout_power"} <= set(
+        post.settings["recording_check"]
+    )
     with pytest.raises(ValueError, match="'estimate', None"):
         infer_goal(demo, grid=grid, sensor="none", **fast)
     # the candidates are recorded as the demonstration was: on its value grid, at 50 Hz
