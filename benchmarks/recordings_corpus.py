@@ -33,8 +33,9 @@ the answer is vague. ``--summary`` prints the table with Wilson 95 % intervals.
 
 Seeds (docs/seeds.md): 13000-13999 is issue 23's held-out block (only reported; 13000-13019
 used in the first round, 13100- in the second); settings were chosen on 4000-4999.
-Demonstration seed ``s``; sensor noise seed ``s + 700000``; timing (jitter, drops) seed
-``s + 800000``; candidate seed ``s + 500000``.
+Demonstration seed ``s``; sensor noise seed ``s + 700000`` (lab files: the stream
+``SeedSequence([s, 700000])``); timing (jitter, drops) ``SeedSequence([s, 800000])``;
+candidate seed ``s + 500000``.
 
 Run (in the background): ``nice -n 10 python -m benchmarks.recordings_corpus --seeds
 13100-13104 --out benchmarks/results/recordings_corpus.jsonl``; then ``--summary FILE``.
@@ -51,9 +52,9 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import torch
 from scipy import stats
 
-from goalbayes.models.goal import infer_goal
 from goalbayes.sim import EnergyController, Pendulum, simulate
 from goalbayes.sim.sensor import Sensor, SensorWarning, bits_to_step
 
@@ -162,6 +163,9 @@ def lab_recording(seed: int, theta_min: float, goal: float, condition: str, fold
 
 
 def run_one(seed: int, barrier: str, kind: str, condition: str) -> dict:
+    """One recording of the corpus through ``infer_goal``: its row."""
+    from goalbayes.models.goal import infer_goal
+
     tm = BARRIERS[barrier]
     goal = 0.0 if kind == "goal_failed" else tm
     reader: list[str] = []
@@ -233,11 +237,12 @@ def _seeds(text: str) -> list[int]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", default="13000-13004")
+    ap.add_argument("--seeds", default="13100-13104")
     ap.add_argument("--conditions", default=",".join(CONDITIONS))
     ap.add_argument("--out", default="benchmarks/results/recordings_corpus.jsonl")
     ap.add_argument("--summary", metavar="FILE", help="print the table of a finished run")
     args = ap.parse_args()
+    torch.set_num_threads(1)
     if args.summary:
         print(summary(Path(args.summary)))
         return

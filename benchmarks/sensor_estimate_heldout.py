@@ -7,7 +7,8 @@ noise 0-5 mrad and 10- / 12- / 16-bit or no quantisation (noise seed ``s + 70000
 0.5 to 5 mrad; at 0 noise, the noise it reports.
 
 Seeds: 13000-13999 is issue 23's held-out block (docs/seeds.md); the estimator was chosen on
-4000-4007. Run: ``python -m benchmarks.sensor_estimate_heldout --seeds 13000-13019``.
+4000-4007, its barrier margin on 4100-4119 (first round: 13000-13019; second: 13100-13119).
+Run: ``python -m benchmarks.sensor_estimate_heldout --seeds 13100-13119``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import argparse
 import math
 
 import numpy as np
+import torch
 
 from goalbayes.sim import EnergyController, Pendulum, simulate
 from goalbayes.sim.sensor import Sensor, bits_to_step, estimate_sensor
@@ -25,8 +27,9 @@ NOISES = (0.0, 0.5e-3, 1e-3, 2e-3, 5e-3)
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", default="13000-13019")
+    ap.add_argument("--seeds", default="13100-13119")
     a, _, b = ap.parse_args().seeds.partition("-")
+    torch.set_num_threads(1)
     seeds = range(int(a), int(b or a) + 1)
     print("| rate | bits | " + " | ".join(f"{1e3 * n:g} mrad" for n in NOISES) + " |")
     print("|---|---|" + "---|" * len(NOISES))

@@ -231,10 +231,24 @@ def infer_goal(
 
 def _check_recording(post: GoalPosterior, table: LikelihoodTable, seed: int) -> None:
     """Can this recording tell the sides apart? Records the check and warns if not
-    (:func:`~goalbayes.sim.sensor.recording_check` and :func:`holdout_check`, docs/science.md
-    §4.6): ``power`` is the smaller of the two checks' powers."""
+    (:func:`table_check`, docs/science.md §4.6)."""
     if list(table.axes) != ["G"]:
         return
+    check = table_check(table, seed)
+    post.settings["recording_check"] = check
+    prior_below = float(post.prior_weights[post.infeasible(post.prior_values)].sum())
+    warn_if_cannot_tell(post.prob_infeasible(), check, table.info.get("sensor"), prior_below)
+
+
+def table_check(table: LikelihoodTable, seed: int) -> dict[str, float]:
+    """The recording check of a pendulum's table over ``G``: both checks, ``power`` the least.
+
+    :func:`~goalbayes.sim.sensor.recording_check` (synthetic demonstrations from the
+    table's own model: the sensor and the recording's length) and :func:`holdout_check`
+    (held-out candidate trials: also the table's own sampling error). ``power`` is the
+    smaller of the two checks' powers; an empty dict when the grid has goals on one side
+    of the barrier only.
+    """
     tm = float(table.info.get("body", {}).get("theta_min", 0.0))
     check = recording_check(
         table.concentration, table.axes["G"], tm, table.observation_counts, seed=seed
@@ -244,9 +258,7 @@ def _check_recording(post: GoalPosterior, table: LikelihoodTable, seed: int) -> 
         check |= held
         if held:
             check["power"] = min(check["power"], held["holdout_power"])
-    post.settings["recording_check"] = check
-    prior_below = float(post.prior_weights[post.infeasible(post.prior_values)].sum())
-    warn_if_cannot_tell(post.prob_infeasible(), check, table.info.get("sensor"), prior_below)
+    return check
 
 
 def holdout_check(table: LikelihoodTable, theta_min: float) -> dict[str, float]:

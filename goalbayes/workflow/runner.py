@@ -7,8 +7,9 @@ An experiment is a module with a frozen config dataclass (a subclass of
 returns the headline numbers. :func:`execute` makes the run directory and writes
 ``config.json`` (the effective config), ``manifest.json`` (versions, git commit, seed, wall
 time and, when the config declares one with ``method()``, the method configuration
-:func:`~goalbayes.workflow.rundir.method_record`) and ``summary.json`` (what ``main``
-returned), each atomically.
+:func:`~goalbayes.workflow.rundir.method_record`, and, when the summary has one, the
+``sensor`` a goal run assumed) and ``summary.json`` (what ``main`` returned), each
+atomically.
 """
 
 from __future__ import annotations
@@ -211,6 +212,8 @@ def execute(
         extra: dict[str, Any] = {"cells": dict(run.cell_stats), "files": run.ledger.files()}
         if method is not None:
             extra["method"] = method
+        if isinstance(summary.get("sensor"), dict):  # the sensor a goal run assumed
+            extra["sensor"] = summary["sensor"]
         if executor is not None:
             extra.update(executor.describe())
         if cache is not None:

@@ -226,3 +226,70 @@ def test_forged_npy_header_is_refused(tmp_path):
             )
             fh.write(bytes(800))
     _refused(path, "declares an array")
+
+
+# ------------------------------------------------- the corpus's lab files (issue 23)
+@pytest.fixture(scope="module")
+def pendulum_movement():
+    """60 s of the default body (G = 0, theta_min pi/8) at its 0.01-s step (tuning seed 4002)."""
+    from benchmarks.recordings_corpus import movement
+
+    return movement(4002, np.pi / 8, 0.0, 60.0)
+
+
+def _lab_file(tmp_path, movement, kind):
+    """A 50-Hz, 2-mrad, 12-bit recording written as the corpus writes a lab's export."""
+    from benchmarks.recordings_corpus import lab_samples, write_lab_csv
+    from goalbayes.sim.sensor import Sensor, bits_to_step
+
+    sensor = Sensor(0.02, 2e-3, bits_to_step(12))
+    t, th = lab_samples(movement, sensor, kind, seed=4002)
+    path = tmp_path / f"{kind}.csv"
+    write_lab_csv(path, t, th)
+    return path, t, th, sensor
+
+
+def test_a_jittered_lab_file_is_resampled_at_its_own_interval_and_reported(
+    tmp_path, pendulum_movement
+):
+    """+-1 ms jitter at 50 Hz: read, resampled onto a 0.02-s grid (the fitted interval, not
+    the median step, which was 0.1 % off and made the grid drift a whole interval against
+    the samples), the jitter named; the noise estimate sees the sensor's noise and
+    rounding (the resampled values lie on no grid), within the issue's 20 %."""
+    from goalbayes.sim.io import as_demonstration
+    from goalbayes.sim.sensor import estimate_sensor
+
+    path, t, th, sensor = _lab_file(tmp_path, pendulum_movement, "jitter")
+    assert np.ptp(np.diff(t)) > 0.003  # the file's steps do vary by +-2 ms
+    with pytest.warns(UserWarning, match=r"timestamp jitter\); resampled onto a uniform 0\.02-s"):
+        time, theta = load_series(path)
+    np.testing.assert_allclose(np.diff(time), 0.02, rtol=1e-5)
+    assert abs(time.size - t.size) <= 1
+    est = estimate_sensor(as_demonstration(time, theta, theta_min=np.pi / 8))
+    seen = np.hypot(sensor.noise_sd, sensor.quantisation / np.sqrt(12))
+    assert est.sensor.quantisation == 0.0
+    assert est.sensor.noise_sd == pytest.approx(seen, rel=0.2)
+
+
+def test_a_lab_file_with_1_percent_dropped_samples_is_filled_and_reported(
+    tmp_path, pendulum_movement
+):
+    """1 % of the samples dropped: every gap filled by the spline and counted in the
+    warning; the kept samples are the file's values, still on the 12-bit grid, which the
+    estimate reads; the noise estimate within the issue's 20 %."""
+    from goalbayes.sim.io import as_demonstration
+    from goalbayes.sim.sensor import estimate_sensor
+
+    path, t, th, sensor = _lab_file(tmp_path, pendulum_movement, "gaps")
+    full = round((t[-1] - t[0]) / 0.02) + 1
+    dropped = full - t.size
+    assert 0.005 * full < dropped < 0.02 * full
+    with pytest.warns(UserWarning, match=rf"{dropped} dropped sample\(s\) in \d+ gap\(s\)"):
+        time, theta = load_series(path)
+    assert time.size == full
+    np.testing.assert_allclose(np.diff(time), 0.02, rtol=1e-9)
+    kept = np.isin(np.rint(time / 0.02), np.rint(t / 0.02))
+    np.testing.assert_allclose(theta[kept], np.unwrap(th), atol=1e-8)
+    est = estimate_sensor(as_demonstration(time, theta, theta_min=np.pi / 8))
+    assert est.sensor.quantisation == pytest.approx(sensor.quantisation, rel=1e-6)
+    assert est.sensor.noise_sd == pytest.approx(sensor.noise_sd, rel=0.2)

@@ -328,6 +328,8 @@ def test_goal_posterior(smoke_run):
     # the sensor it assumed, estimated from the (clean, simulated) demonstration: identity
     assert s["sensor"]["estimated"] == ["noise_sd", "quantisation"]
     assert s["sensor"]["noise_sd"] == 0.0 and s["sensor"]["quantisation"] == 0.0
+    assert manifest["sensor"] == s["sensor"]  # and the manifest carries it too
+    assert json.loads((run / "config.json").read_text())["sensor_noise"] is None
     table = (run / "summary_table.txt").read_text()
     assert "sensor: 100 Hz, no noise, no quantisation (estimated)" in table
     # the grid engine: P(G < theta_min) is the posterior mass on the goals below the bound

@@ -59,6 +59,7 @@ def test_infer_ends_with_answer_figure_and_load_line(smoke_run, tmp_path, capsys
     assert main(argv) == 0  # without --quiet the tables come first, the answer last
     out = capsys.readouterr().out.strip().splitlines()
     assert out[-3:] == lines and "stacking weight" in "\n".join(out)
+    assert "sensor: 100 Hz, no noise, no quantisation (estimated)" in out  # what it assumed
 
 
 def test_bad_model_or_prior_is_one_line(tmp_path, capsys):

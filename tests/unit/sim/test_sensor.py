@@ -128,10 +128,13 @@ def test_quantisation_step_is_read_from_the_value_grid(movement):
     assert quantisation_step(th) == 0.0  # floats lie on no grid
 
 
-@pytest.mark.parametrize("interval", [0.01, 0.02])
+@pytest.mark.parametrize("interval", [0.01, 0.02, 0.05])
 @pytest.mark.parametrize("noise", [0.5e-3, 2e-3, 5e-3])
 def test_noise_estimate_within_20_percent(movement, interval, noise):
-    """Known truth: seed 4001 (tuning), 12-bit, 100 and 50 Hz; tolerance the issue's 20 %."""
+    """Known truth: seed 4001 (tuning, a goal-failed movement: it meets the barrier every
+    swing), 12-bit, 100, 50 and 20 Hz; tolerance the issue's 20 %. At 20 Hz the estimate
+    erred upward (1.1-1.35 times the truth on goal-failed tuning movements) until the
+    windows at the barrier were left out."""
     demo = Sensor(interval, noise, bits_to_step(12)).observe(movement, seed=7)
     est = estimate_sensor(demo)
     assert est.sensor.noise_sd == pytest.approx(noise, rel=0.2)
@@ -139,14 +142,28 @@ def test_noise_estimate_within_20_percent(movement, interval, noise):
     assert est.sensor.interval == pytest.approx(interval)
 
 
-@pytest.mark.parametrize("noise", [0.5e-3, 2e-3, 5e-3])
-def test_noise_estimate_at_20_hz_errs_upward(movement, noise):
-    """At 20 Hz the body's own fourth differences are a large, movement-dependent share,
-    and the estimate errs upward (the conservative side: more noise, vaguer answers). Not
-    the 20 % target: the range measured on tuning seeds 4000-4007 (0.88-1.44 times the
-    truth, README "Recorded data"); seed 4001 here."""
-    demo = Sensor(0.05, noise, bits_to_step(12)).observe(movement, seed=7)
-    assert 0.8 * noise <= estimate_sensor(demo).sensor.noise_sd <= 1.5 * noise
+def test_windows_at_the_barrier_are_left_out():
+    """Every 4th-difference window with a sample within the margin of +-theta_min goes."""
+    from goalbayes.sim.sensor import BARRIER_MARGIN, _away_from_barrier
+
+    x = np.full(40, np.pi)  # at the bottom, far from the barrier
+    x[20] = TM + 0.5 * BARRIER_MARGIN  # one sample at the barrier: 5 windows touch it
+    x[30] = -TM - 2 * BARRIER_MARGIN  # beyond the margin: kept
+    assert _away_from_barrier(x, TM, 4).size == 36 - 5
+    assert _away_from_barrier(x, 0.0, 4).size == 36  # no barrier: all kept
+    x[5] = 2 * np.pi + 0.1  # wrapped angles count: 0.1 rad from the top is inside
+    assert _away_from_barrier(x, TM, 4).size == 36 - 10
+
+
+def test_quantisation_grid_survives_a_few_interpolated_values(movement):
+    """1 % of values off the grid (the reader's spline through dropped samples) split grid
+    gaps into tiny ones; the step is still read from the rest."""
+    q = bits_to_step(12)
+    th = q * np.round(movement.theta.numpy().ravel()[::2] / q)
+    rng = np.random.default_rng(0)
+    off = rng.choice(th.size, th.size // 100, replace=False)
+    th[off] += rng.uniform(0.05, 0.45, off.size) * q
+    assert quantisation_step(th) == pytest.approx(q, rel=1e-6)
 
 
 def test_clean_data_estimate_no_noise(movement):
@@ -206,6 +223,93 @@ def test_no_warning_for_a_confident_answer_the_data_support():
     with pytest.warns(SensorWarning, match="the sensor is not the reason"):
         warn_if_cannot_tell(0.5, check, {"noise_sd": 0.0})  # vague, but not the sensor's doing
     assert recording_check(_conc(True), GOALS, 0.0, OBS, seed=0) == {}  # one side only
+
+
+def _trial_table(trials: int, seed: int, *, separated: bool):
+    """A table of ``trials`` candidate trials per goal whose chains vary between trials.
+
+    Seven goals, 4 symbols, 400 transitions per row and trial. Row 0 of each trial's chain
+    is drawn around the truth (Dirichlet, concentration 5: between-trial spread the one
+    variance inflation of the table, pooled over the rows, understates), shared by the
+    goals of one side (as common random numbers make it); the other rows are the truth.
+    ``separated``: the sides' truths differ; otherwise they are one chain, and nothing
+    can tell the sides apart. The demonstration (10 swings of 40 per row) is a fresh trial.
+    """
+    from models.goal_table import LikelihoodTable, effective_counts, smooth_over_goals
+
+    goals = np.array([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    below = goals < TM
+    rng = np.random.default_rng(seed)
+    truth = {True: rng.dirichlet(np.full(4, 2.0), size=4)}
+    truth[False] = rng.dirichlet(np.full(4, 2.0), size=4) if separated else truth[True]
+
+    def chain(side: bool) -> np.ndarray:
+        a = truth[side]
+        return np.stack([rng.dirichlet(5.0 * a[0]), *a[1:]])
+
+    counts = np.zeros((goals.size, trials, 4, 4))
+    for t in range(trials):
+        per_side = {True: chain(True), False: chain(False)}
+        for k in range(goals.size):
+            p = per_side[bool(below[k])]
+            counts[k, t] = [rng.multinomial(400, row) for row in p]
+    demo = chain(True)
+    obs = np.stack([[rng.multinomial(40, row) for row in demo] for _ in range(10)]).astype(float)
+    eff, _ = effective_counts(counts, 0.5)
+    conc = 0.5 + smooth_over_goals(eff, goals, None, 0.2, side=below)
+    info = {"body": {"theta_min": TM}, "pseudocount": 0.5, "goal_bandwidth": 0.2}
+    zeros = np.zeros((goals.size, obs.shape[0]))
+    return LikelihoodTable({"G": goals}, conc, zeros, obs, 1.0, info, None, counts)
+
+
+def test_the_check_sees_the_tables_own_sampling_error():
+    """Three candidates per goal and one chain on both sides: the synthetic check, which
+    takes the table's chains for the truth, finds the sides apart (a 5-mrad smoke run with
+    3 candidates gave a confident wrong side and no warning); held-out candidate trials
+    show that they are not, and a confident answer warns. Synthetic seeds 0-9; at least
+    8 of 10 both ways (the held-out power moves in steps of 1/3)."""
+    from models.goal import holdout_check, table_check
+
+    fooled = warned = 0
+    for seed in range(10):
+        table = _trial_table(3, seed, separated=False)
+        check = table_check(table, seed=0)
+        if seed == 0:
+            assert check == table_check(table, seed=0)  # seeded
+        assert check["holdout_trials"] == 3 and check["power"] <= check["holdout_power"]
+        assert holdout_check(table, TM)["holdout_power"] == check["holdout_power"]
+        fooled += min(check["power_failed"], check["power_achieved"]) >= 0.5  # synthetic
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SensorWarning)
+            msg = warn_if_cannot_tell(0.999, check, {"noise_sd": 5e-3})
+        warned += bool(caught)
+        assert msg is None or "held-out candidate trials" in msg
+    assert fooled >= 8 and warned >= 8, (fooled, warned)
+
+
+def test_the_holdout_check_passes_sides_that_differ():
+    """The same three candidates per goal, the sides' chains distinct: no warning for a
+    confident answer (synthetic seeds 0-9, every one; a held-out trial may still be
+    misread, since row 0 varies much between trials: at most one of six)."""
+    from models.goal import table_check
+
+    for seed in range(10):
+        check = table_check(_trial_table(3, seed, separated=True), seed=0)
+        assert check["holdout_power"] >= 2 / 3 and check["holdout_wrong"] <= 1 / 6
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", SensorWarning)
+            assert warn_if_cannot_tell(0.999, check, {"noise_sd": 5e-3}) is None
+
+
+def test_the_holdout_check_rebuilds_the_tables_concentrations():
+    """Held out nothing, the rebuild is the table itself (the same pipeline)."""
+    from models.goal_table import effective_counts, smooth_over_goals
+
+    table = _trial_table(3, 0, separated=True)
+    eff, _ = effective_counts(table.trial_counts, 0.5)
+    g = table.axes["G"]
+    again = 0.5 + smooth_over_goals(eff, g, None, 0.2, side=g < TM)
+    np.testing.assert_array_equal(again, table.concentration)
 
 
 # --------------------------------------------------------------------------- CLI / config
