@@ -207,26 +207,43 @@ def _interval(k: int, n: int) -> str:
     return f"{k}/{n} [{ci.low:.2f}, {ci.high:.2f}]"
 
 
+def _row(name: str, r: list[dict]) -> str:
+    vague = [x for x in r if x["vague"]]
+    true = {round(x["true_sensor"]["noise_sd"], 9) for x in r}
+    est = np.array([x["sensor"]["noise_sd"] for x in r])
+    ratio = f"{1e3 * est.mean():.2f} / {1e3 * true.pop():.2f} mrad" if len(true) == 1 else "-"
+    return (
+        f"| {name} | {_interval(sum(x['right'] for x in r), len(r))} "
+        f"| {_interval(sum(x['confident_wrong'] for x in r), len(r))} "
+        f"| {_interval(len(vague), len(r))} "
+        f"| {sum(x['warned'] for x in vague)}/{len(vague)} "
+        f"| {sum(x['warned'] for x in r)}/{len(r)} | {ratio} |"
+    )
+
+
 def summary(path: Path) -> str:
+    """The corpus table of a finished run (Wilson 95 % intervals), with pooled rows."""
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     lines = [
-        "| condition | right | confident wrong | vague | vague and warned | noise est / true |",
-        "|---|---|---|---|---|---|",
+        "| condition | right | confident wrong | vague | vague and warned | warned (all) "
+        "| noise est / true |",
+        "|---|---|---|---|---|---|---|",
     ]
     for cond in CONDITIONS:
         r = [x for x in rows if x["condition"] == cond]
-        if not r:
-            continue
-        vague = [x for x in r if x["vague"]]
-        true = r[0]["true_sensor"]["noise_sd"]
-        est = np.array([x["sensor"]["noise_sd"] for x in r])
-        ratio = f"{1e3 * est.mean():.2f} / {1e3 * true:.2f} mrad"
-        lines.append(
-            f"| {cond} | {_interval(sum(x['right'] for x in r), len(r))} "
-            f"| {_interval(sum(x['confident_wrong'] for x in r), len(r))} "
-            f"| {_interval(len(vague), len(r))} "
-            f"| {sum(x['warned'] for x in vague)}/{len(vague)} | {ratio} |"
-        )
+        if r:
+            lines.append(_row(cond, r))
+    target = [
+        x for x in rows if CONDITIONS[x["condition"]][4] and CONDITIONS[x["condition"]][3] >= 60
+    ]
+    beyond = [x for x in rows if not CONDITIONS[x["condition"]][4]]
+    for name, r in (
+        ("pooled: target conditions, 60-120 s", target),
+        ("pooled: beyond (5 mrad, 20 Hz, 10-bit)", beyond),
+        ("pooled: every row", rows),
+    ):
+        if r:
+            lines.append(_row(f"*{name}*", r))
     return "\n".join(lines)
 
 
