@@ -239,7 +239,7 @@ def summary(path: Path) -> str:
     beyond = [x for x in rows if not CONDITIONS[x["condition"]][4]]
     for name, r in (
         ("pooled: target conditions, 60-120 s", target),
-        ("pooled: beyond (5 mrad, 20 Hz, 10-bit)", beyond),
+        ("pooled: beyond the first target", beyond),
         ("pooled: every row", rows),
     ):
         if r:
