@@ -34,7 +34,6 @@ import torch
 
 from goalbayes.features import bottom_passages
 from goalbayes.models.goal_table import (
-    PENDULUM_GOAL_BANDWIDTH,
     LikelihoodTable,
     assemble_table,
     check_candidate_length,
@@ -194,10 +193,9 @@ def build_body_table(
         transient: Seconds dropped from the start of every candidate.
         goal_bandwidth: Kernel sd (in the goal's unit) pooling candidate counts over
             neighbouring goals on the same side of the feasibility boundary; 0 keeps every
-            goal's own candidates. ``None``: the pendulum's
-            :data:`~goalbayes.models.goal_table.PENDULUM_GOAL_BANDWIDTH` (rad) for a
-            :class:`~goalbayes.sim.PendulumBody`, 0 for other bodies (no value was chosen
-            in their goal units).
+            goal's own candidates. ``None``: chosen by held-out-trial likelihood for a
+            :class:`~goalbayes.sim.PendulumBody`
+            (:func:`~goalbayes.models.goal_table.estimate_dispersion`), 0 for other bodies.
         tempering: Exponent in (0, 1]; 1 (the default) is the stated model itself.
         seed: Seed of the candidates (every goal shares trial ``j``'s random numbers).
         candidates: The candidates already simulated (to share them between
@@ -220,9 +218,9 @@ def build_body_table(
     """
     if isinstance(tempering, str) or not 0 < float(tempering) <= 1:
         raise ValueError(f"tempering must be a float in (0, 1], got {tempering!r}")
-    if goal_bandwidth is None:
-        goal_bandwidth = PENDULUM_GOAL_BANDWIDTH if isinstance(body, PendulumBody) else 0.0
-    if not float(goal_bandwidth) >= 0:
+    if goal_bandwidth is None and not isinstance(body, PendulumBody):
+        goal_bandwidth = 0.0  # no pooling chosen in another body's goal units
+    if goal_bandwidth is not None and not float(goal_bandwidth) >= 0:
         raise ValueError(f"goal_bandwidth must be >= 0, got {goal_bandwidth!r}")
     grid = body.default_goals() if goals is None else goals
     g = np.asarray(torch.as_tensor(grid, dtype=DTYPE), dtype=np.float64).reshape(-1)
@@ -264,7 +262,7 @@ def build_body_table(
         counts = likelihood.counts(cand)  # (G, trials, M, M)
     infeasible = np.asarray(body.is_infeasible(goal_t), dtype=bool)
     switches = int(np.count_nonzero(infeasible[1:] != infeasible[:-1]))
-    if goal_bandwidth > 0 or switches == 1:
+    if goal_bandwidth is None or goal_bandwidth > 0 or switches == 1:
         boundary = feasibility_boundary(g, infeasible)  # one boundary, or a one-line error
     else:
         boundary = None  # no boundary on the grid, or several: the continuous model blends
@@ -284,7 +282,7 @@ def build_body_table(
         obs,
         likelihood,
         side=infeasible,
-        goal_bandwidth=float(goal_bandwidth),
+        goal_bandwidth=None if goal_bandwidth is None else float(goal_bandwidth),
         tempering=tempering,
         info=info,
         settings={

@@ -75,6 +75,10 @@ __all__ = [
     "default_goal_grid",
     "dm_log_lik",
     "effective_counts",
+    "estimate_dispersion",
+    "local_linear_weights",
+    "predictive_concentration",
+    "DispersionFit",
     "implied_tempering",
     "matched_duration",
     "mean_run_length",
@@ -92,10 +96,10 @@ DEFAULT_GOAL_MAX = 0.9
 DEFAULT_GOAL_STEP = 0.05
 BODY_AXES = ("theta_min", "mass", "length")
 _BODY_KEYS = ("mass", "length", "gravity", "theta_min", "noise_std")
-#: Kernel sd (rad) pooling a pendulum's candidate counts over neighbouring goals, chosen on
-#: demonstration seeds 1000-1004 (pi/6, both kinds) as the smallest of 0, 0.05, 0.1, 0.2
-#: whose median total variation between two candidate seeds was below 0.05 (0.69, 0.22,
-#: 0.084, 0.036). Other bodies' goals have other units: their default is 0 (no pooling).
+#: Kernel sd (rad) of the former kernel average over goals (``dispersion="inflation"``),
+#: chosen on demonstration seeds 1000-1004 (pi/6, both kinds) as the smallest of 0, 0.05,
+#: 0.1, 0.2 whose median total variation between two candidate seeds was below 0.05 (0.69,
+#: 0.22, 0.084, 0.036). The default model chooses its bandwidth by held-out trials.
 PENDULUM_GOAL_BANDWIDTH = 0.2
 
 
@@ -225,6 +229,242 @@ def effective_counts(trial_counts: np.ndarray, pseudocount: float) -> tuple[np.n
     """
     v = variance_inflation(trial_counts, pseudocount)
     return trial_counts.sum(-3) / v[..., None, None], v
+
+
+# --------------------------------------------------------------------------- dispersion
+#: Log grid of the between-trial concentration kappa (every trial's chain row
+#: ~ Dirichlet(kappa m_i)); the top, 1e8, is a multinomial for every row a candidate has.
+KAPPA_GRID = np.logspace(0.0, 8.0, 41)
+#: The surrogate's bandwidths (kernel sd along G) among which the held-out trials choose,
+#: in units of the grid's median step (0, 0.05, ..., 0.3 rad on the pendulum's 0.05 grid).
+BANDWIDTH_STEPS = (0.0, 1.0, 2.0, 3.0, 4.0, 6.0)
+DISPERSION_MODELS = ("estimated", "inflation")
+
+
+def dm_rows(x: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``(...,)`` Dirichlet-multinomial log-probabilities of rows ``x`` given ``a`` (last axis)."""
+    n, a0 = x.sum(-1), a.sum(-1)
+    return (
+        gammaln(a0) - gammaln(n + a0) + (gammaln(x + a) - gammaln(a)).sum(-1)
+        + gammaln(n + 1) - gammaln(x + 1).sum(-1)
+    )  # fmt: skip
+
+
+def predictive_concentration(
+    mean_counts: np.ndarray,
+    effective_size: np.ndarray,
+    kappa: np.ndarray | float,
+    row_total: np.ndarray,
+    pseudocount: float,
+) -> np.ndarray:
+    """The concentration of a new trial's chain (the demonstration's), ``(..., M, M)``.
+
+    A trial's row is ``P_i ~ Dirichlet(kappa m_i)`` around the goal's mean row ``m_i``. The
+    candidates know ``m_i`` as ``Dirichlet(A_i mbar_i)``: their trials are overdispersed by
+    ``V_i = (n_i + kappa) / (1 + kappa)`` (``n_i`` a trial's row total), so a fit of
+    effective multinomial size ``N_i`` has precision ``A_i = N_i / V_i + M alpha``. The
+    compound is matched in its first two moments by a Dirichlet of mean ``mbar_i`` and total
+    ``A_i kappa / (A_i + kappa)`` (the variances add:
+    ``1 / (a0 + 1) = 1 / (kappa + 1) + 1 / (A + 1) - 1 / ((kappa + 1)(A + 1))``).
+
+    Args:
+        mean_counts: ``(..., M, M)`` positive pseudo-counts whose rows give ``mbar_i``.
+        effective_size: ``(..., M)`` ``N_i`` of the surrogate (:func:`_surrogate`).
+        kappa: Between-trial concentration, broadcast against ``(...)``.
+        row_total: ``(..., M)`` the trials' mean row totals ``n_i``.
+        pseudocount: ``alpha``.
+    """
+    k = np.asarray(kappa, dtype=np.float64)[..., None]
+    m = mean_counts.shape[-1]
+    prec = effective_size * (1.0 + k) / (row_total + k) + m * pseudocount
+    total = prec * k / (prec + k)
+    return mean_counts / mean_counts.sum(-1, keepdims=True) * total[..., None]
+
+
+def local_linear_weights(goals: np.ndarray, side: np.ndarray, bandwidth: float) -> np.ndarray:
+    """Equivalent-kernel weights of a local-linear fit along G within each side.
+
+    ``W[i, k, ...]`` is the weight of grid point ``k`` in the fit at ``i`` (Gaussian kernel
+    of sd ``bandwidth``, zero across the barrier); each row sums to 1 and reproduces a
+    chain linear in G exactly, also at the edges of a side (where a kernel average is
+    biased towards the interior). ``bandwidth`` 0, or a side of one point, is the identity.
+
+    Args:
+        goals: ``(n_G,)`` grid of G.
+        side: ``(n_G, ...)`` bool, the side of every grid point.
+        bandwidth: Kernel sd (the goal's unit).
+
+    Returns:
+        ``(n_G, n_G, ...)`` weights.
+    """
+    g = np.asarray(goals, dtype=np.float64)
+    side = np.asarray(side, dtype=bool)
+    extra = side.shape[1:]
+    eye = np.broadcast_to(np.eye(len(g)).reshape((len(g), len(g)) + (1,) * len(extra)),
+                          (len(g), len(g)) + extra)  # fmt: skip
+    if bandwidth <= 0:
+        return eye.copy()
+    d = (g[None, :] - g[:, None]).reshape((len(g), len(g)) + (1,) * len(extra))
+    w = np.exp(-0.5 * (d / bandwidth) ** 2) * (side[:, None] == side[None, :])
+    s0, s1, s2 = (np.sum(w * d**r, axis=1, keepdims=True) for r in range(3))
+    det = s0 * s2 - s1**2
+    ok = det > 1e-12 * np.maximum(s0 * s2, 1e-300)
+    ll = w * (s2 - d * s1) / np.where(ok, det, 1.0)
+    return np.where(ok, ll, eye)
+
+
+def _surrogate(w: np.ndarray, counts: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mean-chain pseudo-counts ``alpha + W C`` and the fit's effective size ``(*grid, M)``.
+
+    The effective size is the multinomial size of the linear smoother's variance,
+    ``(sum_k W_k N_k)^2 / sum_k W_k^2 N_k`` per row (``N_k`` the pooled row totals):
+    smaller where the fit leans on few or extrapolated points.
+    """
+    s = np.maximum(np.einsum("ik...,k...mn->i...mn", w, counts), 0.0)
+    n = counts.sum(-1)  # (n_G, ..., M)
+    num = np.einsum("ik...,k...m->i...m", w, n) ** 2
+    den = np.einsum("ik...,k...m->i...m", w**2, n)
+    size = np.where(den > 0, np.maximum(num, 0.0) / np.where(den > 0, den, 1.0), 0.0)
+    return alpha + s, size
+
+
+@dataclass(frozen=True)
+class DispersionFit:
+    """What :func:`estimate_dispersion` estimated (recorded in ``LikelihoodTable.info``).
+
+    Attributes:
+        concentration: ``(*grid, M, M)`` the demonstration's predictive concentration.
+        kappa: ``(*grid,)`` the between-trial concentration at every grid point.
+        bandwidth: ``(*grid,)`` the surrogate's bandwidth chosen for its side.
+        inflation: ``(*grid,)`` ``(nbar + kappa) / (1 + kappa)``: the between-trial variance
+            of a row's proportions over the multinomial one at the candidates' mean row
+            total ``nbar`` (1: no overdispersion).
+        held_out: ``(n_bandwidths, n_kappa, *grid)`` leave-one-trial-out log-likelihoods.
+        bandwidths: The candidate bandwidths.
+    """
+
+    concentration: np.ndarray
+    kappa: np.ndarray
+    bandwidth: np.ndarray
+    inflation: np.ndarray
+    held_out: np.ndarray
+    bandwidths: np.ndarray
+
+    def record(self, side: np.ndarray) -> dict[str, Any]:
+        """JSON-able summary per side (``"below"``: the infeasible/hitting side)."""
+        out: dict[str, Any] = {
+            "model": "hierarchical Dirichlet-multinomial over trials (kappa per side), "
+            "local-linear surrogate over G within each side; kappa and bandwidth by "
+            "leave-one-trial-out likelihood",
+            "bandwidth_candidates": [float(h) for h in self.bandwidths],
+        }
+        side = np.broadcast_to(np.asarray(side, dtype=bool), self.kappa.shape)
+        for name, s in (("below", side), ("above", ~side)):
+            if s.any():
+                out[name] = {
+                    "kappa": float(np.median(self.kappa[s])),
+                    "inflation": float(np.median(self.inflation[s])),
+                    "bandwidth": float(np.median(self.bandwidth[s])),
+                }
+        return out
+
+
+def estimate_dispersion(
+    trial_counts: np.ndarray,
+    goals: np.ndarray,
+    side: np.ndarray,
+    pseudocount: float,
+    *,
+    bandwidths: Sequence[float] | None = None,
+    kappas: np.ndarray = KAPPA_GRID,
+) -> DispersionFit:
+    """The hierarchical Dirichlet-multinomial over trials and the surrogate over G.
+
+    Model (docs/science.md §4.5): at goal ``G`` the imitator's mean chain has rows
+    ``m_i(G)``; every trial, candidate or demonstration, has a chain of its own with rows
+    ``P_i ~ Dirichlet(kappa m_i(G))`` and its transitions out of ``i`` are multinomial given
+    ``P_i``. ``m(G)`` is known through a local-linear fit of the candidates' pooled counts
+    over G within each side (:func:`local_linear_weights`), with the fit's precision
+    (:func:`_surrogate`); a new trial's predictive is :func:`predictive_concentration`.
+
+    ``kappa`` (shared within a side) and the bandwidth (per side, among ``bandwidths``)
+    maximise the leave-one-trial-out likelihood: trial ``t`` at every grid point predicted
+    from the other trials (all grid points, since trial ``t`` shares its random numbers
+    over the grid), exactly as the demonstration is predicted. Vectorised over grid points,
+    trials and rows; the loop runs over the hyperparameter grids only. ``kappa`` is refined
+    between grid values by a parabola in ``log kappa``.
+
+    Args:
+        trial_counts: ``(n_G, ..., T, M, M)`` counts of every candidate trial.
+        goals: ``(n_G,)`` grid of G.
+        side: ``(n_G, ...)`` bool, the side of the barrier of every grid point.
+        pseudocount: Dirichlet pseudocount ``alpha`` of the mean rows.
+        bandwidths: Candidate bandwidths; ``None``: :data:`BANDWIDTH_STEPS` times the
+            grid's median step; one value fixes it.
+        kappas: Increasing log grid of ``kappa``.
+
+    Returns:
+        The :class:`DispersionFit`.
+    """
+    c = np.asarray(trial_counts, dtype=np.float64)
+    g = np.asarray(goals, dtype=np.float64)
+    grid = c.shape[:-3]
+    side = np.asarray(side, dtype=bool)
+    side = np.broadcast_to(side.reshape(side.shape + (1,) * (len(grid) - side.ndim)), grid)
+    if bandwidths is None:
+        step = float(np.median(np.diff(g))) if len(g) > 1 else 0.0
+        bandwidths = [f * step for f in BANDWIDTH_STEPS]
+    hs = np.asarray(sorted({float(h) for h in bandwidths}), dtype=np.float64)
+    t = c.shape[-3]
+    pooled = c.sum(-3)
+    n = c.sum(-1)  # (*grid, T, M)
+    row_total = (n**2).sum(-2) / np.maximum(n.sum(-2), 1.0)  # (*grid, M)
+    logk = np.log(kappas)
+    held = np.empty((len(hs), len(kappas)) + grid)
+    fits = []
+    for a, h in enumerate(hs):
+        w = local_linear_weights(g, side, h)
+        fits.append(_surrogate(w, pooled, pseudocount))
+        if t < 2:
+            held[a] = 0.0
+            continue
+        others = pooled[..., None, :, :] - c  # (*grid, T, M, M): every trial left out
+        mean, prec = _surrogate(w, np.moveaxis(others, -3, 1), pseudocount)
+        mean, prec = np.moveaxis(mean, 1, -3), np.moveaxis(prec, 1, -2)
+        for b, k in enumerate(kappas):
+            a_k = predictive_concentration(mean, prec, k, row_total[..., None, :], pseudocount)
+            held[a, b] = dm_rows(c, a_k).sum((-1, -2))
+    # per side: the profile over kappa of each bandwidth, its best kappa, the best bandwidth
+    kappa = np.empty(grid)
+    band = np.empty(grid)
+    best_h = np.zeros(grid, dtype=np.int64)
+    other_axes = int(np.prod(grid[1:])) if len(grid) > 1 else 1
+    flat_side = side.reshape(grid[0], other_axes)
+    flat_held = held.reshape(len(hs), len(kappas), grid[0], other_axes)
+    fk, fh, fb = (x.reshape(grid[0], other_axes) for x in (kappa, band, best_h))
+    for e in range(other_axes):  # columns of the body axes (one for a G-only grid)
+        for s in (True, False):
+            at = flat_side[:, e] == s
+            if not at.any():
+                continue
+            prof = flat_held[:, :, at, e].sum(-1)  # (H, K)
+            ib = prof.argmax(-1)
+            best = prof[np.arange(len(hs)), ib]
+            ih = int(best.argmax())
+            i = int(ib[ih])
+            lk = logk[i]
+            if 0 < i < len(kappas) - 1:
+                y0, y1, y2 = prof[ih, i - 1 : i + 2]
+                curv = y0 - 2 * y1 + y2
+                if curv < 0:
+                    lk = logk[i] + 0.5 * (logk[1] - logk[0]) * (y0 - y2) / curv
+            fk[at, e], fh[at, e], fb[at, e] = np.exp(lk), hs[ih], ih
+    mean = np.choose(best_h[..., None, None], [f[0] for f in fits]) if len(hs) > 1 else fits[0][0]
+    prec = np.choose(best_h[..., None], [f[1] for f in fits]) if len(hs) > 1 else fits[0][1]
+    conc = predictive_concentration(mean, prec, kappa, row_total, pseudocount)
+    nbar = (n**2).sum((-1, -2)) / np.maximum(n.sum((-1, -2)), 1.0)
+    inflation = (nbar + kappa) / (1.0 + kappa)
+    return DispersionFit(conc, kappa, band, inflation, held, hs)
 
 
 def implied_tempering(concentration: np.ndarray, obs: np.ndarray) -> float:
@@ -465,7 +705,8 @@ def build_likelihood_table(
     tempering: float = 1.0,
     seed: int = 0,
     backend: str = DEFAULT_BACKEND,
-    goal_bandwidth: float = PENDULUM_GOAL_BANDWIDTH,
+    goal_bandwidth: float | None = None,
+    dispersion: str = "estimated",
     sensor: Sensor | None = None,
     progress: bool | None = None,
     body_invariance: str = "different",
@@ -497,11 +738,13 @@ def build_likelihood_table(
         tempering: Exponent in (0, 1]; 1 (the default) is the stated model itself.
         seed: Seed of the candidates (all grid points share trial ``j``'s noise).
         backend: Simulator backend.
-        goal_bandwidth: Kernel sd (rad) pooling candidate counts over neighbouring goals
-            on the same side of the barrier (:func:`smooth_over_goals`, a local-likelihood
-            surrogate of the chain over G); 0 keeps every grid point's own candidates. The
-            default :data:`PENDULUM_GOAL_BANDWIDTH` (0.2) and the seeds that chose it are
-            documented there.
+        goal_bandwidth: Kernel sd (rad) of the local-linear surrogate of the chain over G
+            within each side of the barrier (:func:`estimate_dispersion`); ``None`` (the
+            default) chooses it per side by held-out-trial likelihood on the candidates;
+            0 keeps every grid point's own candidates.
+        dispersion: ``"estimated"`` (default): the hierarchical Dirichlet-multinomial over
+            trials (kappa by held-out-trial likelihood); ``"inflation"``: the former
+            ``C / V`` with the kernel average (:func:`assemble_table`).
         sensor: The demonstration's sensor (:class:`~goalbayes.sim.sensor.Sensor`, at its
             interval); the candidates are simulated at the body's integration step and
             observed through it, so both sides of the likelihood see the same kind of
@@ -544,7 +787,7 @@ def build_likelihood_table(
     )
     num_trials = method.num_actions
     bar = _stage_bar(progress, int(np.prod([len(v) for v in axes.values()])) * num_trials)
-    if not float(goal_bandwidth) >= 0:
+    if goal_bandwidth is not None and not float(goal_bandwidth) >= 0:
         raise ValueError(f"goal_bandwidth must be >= 0, got {goal_bandwidth!r}")
     duration, matched = matched_duration(
         demonstration.num_steps, demonstration.dt, transient, duration
@@ -603,6 +846,7 @@ def build_likelihood_table(
         likelihood,
         side=side,
         goal_bandwidth=goal_bandwidth,
+        dispersion=dispersion,
         tempering=tempering,
         info=info,
         settings={
@@ -702,17 +946,19 @@ def assemble_table(
     likelihood: DoFLikelihood,
     *,
     side: np.ndarray,
-    goal_bandwidth: float,
+    goal_bandwidth: float | None,
     tempering: float,
     info: Mapping[str, Any],
     settings: Mapping[str, Any],
     kinematic: KinematicTable | None = None,
+    dispersion: str = "estimated",
 ) -> LikelihoodTable:
     """The one pipeline from candidate counts to the table (every body's builder ends here).
 
-    Effective counts ``C / V`` (:func:`effective_counts`), pooled over neighbouring goals
-    within each side of the barrier (:func:`smooth_over_goals`), plus the pseudocount; the
-    leave-one-swing-out terms (:func:`dm_log_lik`); the settings every table records.
+    The demonstration's predictive concentration from the estimated dispersion model and
+    the surrogate over G (:func:`estimate_dispersion`; ``dispersion="inflation"``: the
+    former ``alpha + C / V`` pooled by a kernel average); the leave-one-swing-out terms
+    (:func:`dm_log_lik`); the settings every table records.
 
     Args:
         axes: Ordered ``name -> (n_a,)`` grids, ``"G"`` first.
@@ -721,21 +967,43 @@ def assemble_table(
         likelihood: The DoFLikelihood fitted on the demonstration.
         side: ``(*grid)`` bool, the side of the barrier (or feasibility boundary) of every
             grid point; pooling never crosses it.
-        goal_bandwidth: Kernel sd along G (the goal's unit); 0 keeps each point's counts.
+        goal_bandwidth: The surrogate's kernel sd along G (the goal's unit); ``None``
+            (default): chosen per side by held-out-trial likelihood among
+            :data:`BANDWIDTH_STEPS` grid steps; 0 keeps each point's own counts.
         tempering: Exponent in (0, 1].
         info: The builder's own entries (body, method, ...), first in ``table.info``.
         settings: ``duration``, ``transient``, ``candidate_seed``, ``dt``, ``demo_steps``,
             ``candidate_steps``.
         kinematic: The turning points (pendulum only).
+        dispersion: ``"estimated"`` (default, :func:`estimate_dispersion`) or
+            ``"inflation"`` (the former ``C / V`` with its clamp and the kernel average of
+            sd ``goal_bandwidth``, default :data:`PENDULUM_GOAL_BANDWIDTH`; kept to compare).
 
     Returns:
         The table, ``concentration`` ``(*grid, M, M)`` and ``log_lik`` ``(*grid, n_obs)``.
     """
     shape = tuple(len(v) for v in axes.values())
     m = likelihood.n_symbols
-    eff, inflation = effective_counts(np.asarray(counts), likelihood.pseudocount)
-    eff = smooth_over_goals(eff, axes["G"], None, float(goal_bandwidth), side=side)
-    conc = likelihood.pseudocount + eff
+    if dispersion not in DISPERSION_MODELS:
+        raise ValueError(f"dispersion must be one of {DISPERSION_MODELS}, got {dispersion!r}")
+    estimated: dict[str, Any] = {}
+    if dispersion == "inflation":  # the former model: C / V, pooled by a kernel average
+        h = PENDULUM_GOAL_BANDWIDTH if goal_bandwidth is None else float(goal_bandwidth)
+        eff, inflation = effective_counts(np.asarray(counts), likelihood.pseudocount)
+        eff = smooth_over_goals(eff, axes["G"], None, h, side=side)
+        conc = likelihood.pseudocount + eff
+        estimated["dispersion"] = {"model": "variance inflation V >= 1, kernel average over G"}
+    else:
+        fit = estimate_dispersion(
+            counts, axes["G"], side, likelihood.pseudocount,
+            bandwidths=None if goal_bandwidth is None else [float(goal_bandwidth)],
+        )  # fmt: skip
+        conc, inflation = fit.concentration, fit.inflation
+        estimated = {
+            "dispersion": fit.record(side),
+            "kappa": fit.kappa.reshape(shape),
+            "surrogate_bandwidth": fit.bandwidth.reshape(shape),
+        }
     out = dict(info) | {
         "num_trials": int(np.asarray(counts).shape[-3]),
         "duration": float(settings["duration"]),
@@ -748,9 +1016,10 @@ def assemble_table(
         "n_symbols": int(m),
         "pseudocount": float(likelihood.pseudocount),
         "candidate_seed": int(settings["candidate_seed"]),
-        "goal_bandwidth": float(goal_bandwidth),
+        "goal_bandwidth": None if goal_bandwidth is None else float(goal_bandwidth),
         "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over swings or cycles)",
         "variance_inflation": inflation.reshape(shape),
+        **estimated,
         "implied_tempering": implied_tempering(conc, obs),
         "mean_run_length": mean_run_length(likelihood),
     }

@@ -202,9 +202,12 @@ def _site_terms(table: LikelihoodTable, sites: Sequence[str]) -> dict[str, np.nd
 def _table_facts(table: LikelihoodTable) -> tuple[dict, dict]:
     """The settings and constant data every table model records."""
     constant = {f"grid_{k}": v for k, v in table.axes.items()}
-    constant["variance_inflation"] = np.asarray(table.info["variance_inflation"])
+    arrays = ("variance_inflation", "kappa", "surrogate_bandwidth")
+    for k in arrays:
+        if k in table.info:
+            constant[k] = np.asarray(table.info[k])
     settings = {"tempering": table.tempering}
-    settings |= {k: v for k, v in table.info.items() if k != "variance_inflation"}
+    settings |= {k: v for k, v in table.info.items() if k not in arrays}
     return settings, constant
 
 

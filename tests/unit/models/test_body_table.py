@@ -112,9 +112,10 @@ def test_pendulum_body_table_equals_the_pendulum_builder():
     assert got.info["implied_tempering"] == ref.info["implied_tempering"]
     # the sensor model records how a pendulum angle is recorded: the pendulum table only
     shared = set(ref.info) - {"body", "demo_body", "goal_name", "method", "sensor"}
-    assert {k: got.info[k] for k in shared if k != "variance_inflation"} == {
-        k: ref.info[k] for k in shared if k != "variance_inflation"
-    }
+    arrays = {"variance_inflation", "kappa", "surrogate_bandwidth"}
+    assert {k: got.info[k] for k in shared - arrays} == {k: ref.info[k] for k in shared - arrays}
+    for k in arrays:
+        np.testing.assert_array_equal(got.info[k], ref.info[k])
 
 
 def test_precomputed_candidates_give_the_same_posterior(arm_demo, arm_post):
