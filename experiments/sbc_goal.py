@@ -1,47 +1,58 @@
-"""Simulation-based calibration of the goal posterior, run through ``infer_goal`` itself.
+"""Simulation-based calibration of the goal posterior as the product runs it.
 
-For each replicate r: draw ``G_r`` from the uniform prior on a small grid, simulate a
-demonstration with goal ``G_r`` on the pendulum (theta_min = pi/8) and infer its posterior
-with :func:`goalbayes.models.goal.infer_goal` (its own mixture, swings and candidates).
-:func:`goalbayes.diagnostics.sbc` returns the randomised PIT ranks of ``G_r`` and of the
-indicator ``G_r < theta_min`` (uniform for a calibrated posterior; chi-square tests) and
-the coverage of the central 50 % and 90 % credible sets, separately for true goals below
-and above theta_min. ``tau = 1`` is the stated model (no tempering); the other ``taus``
-reuse each replicate's table as a sensitivity analysis, never to choose an exponent.
+Replicate ``s`` (its demonstration seed): draw ``G_s ~ Uniform(0, goal_max)`` (the default
+prior of :func:`~goalbayes.models.goal.infer_goal`), simulate a demonstration of goal ``G_s``
+on the pendulum (theta_min = pi/8, 60 s with the first 10 s dropped: a 50-s series) and run
+``infer_goal(demo, seed=s + 500000)`` at its default configuration: the default grid
+(0, 0.05, ..., 0.9 and the barrier), 20 candidates per goal as long as the demonstration,
+the estimated dispersion model, the grid engine, no tempering (the stated model only).
+``compare_former`` also scores the former dispersion model (``dispersion="inflation"``) on
+the *same* candidates, which costs one more table assembly.
+
+Every replicate is a cell (``cells/sbc/<seed>.npz``) on the run's executor (serial,
+processes or Dask): a stopped run resumes where it stopped, and a run with more replicates
+reuses the cells of a smaller one (replicate ``s`` depends on its own seed only). The
+summary (:func:`goalbayes.diagnostics.sbc_summary`): randomised PIT ranks of G and of
+``G < theta_min`` (chi-square uniformity tests), 50 % / 90 % coverage of the central credible
+intervals on each side of the barrier, and the fraction of replicates whose posterior
+probability of the correct side is below 0.05 (issue 22's targets).
+
+Seeds (docs/seeds.md): replicates ``seed, seed + 1, ...``; the default 12200 is issue 22's
+held-out block.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import sys
-from numbers import Integral, Real
+import time
+from numbers import Integral
+from typing import Any
 
 import numpy as np
 
-from goalbayes._validation import each, interval
+from goalbayes._validation import interval
 from goalbayes.models.settings import GoalTableConfig
-from goalbayes.workflow import RunDir, child_seed, numpy_rng, script_main
+from goalbayes.workflow import RunDir, numpy_rng, script_main
 
 NAME = "sbc_goal"
-DESCRIPTION = (
-    "Simulation-based calibration of the grid goal posterior; rank histograms per tempering"
-)
+DESCRIPTION = "Simulation-based calibration of infer_goal at its default configuration"
+CANDIDATE_OFFSET = 500000
+MODELS = ("estimated", "inflation")
 
 
 @dataclasses.dataclass(frozen=True)
 class Config(GoalTableConfig):
-    """SBC settings: a small grid and short simulations so that replicates are cheap.
+    """SBC settings: the product's own configuration (``GoalTableConfig``'s defaults).
 
     Attributes:
-        num_replicates: SBC replicates (true goals drawn from the uniform prior, >= 2).
+        num_replicates: SBC replicates (seeds ``seed ... seed + num_replicates - 1``, >= 2).
         num_bins: Rank bins of the uniformity tests (>= 2).
-        taus: Tempering exponents in (0, 1]; 1 is the stated model, the others a
-            sensitivity analysis on the same replicates.
+        compare_former: Also score the former dispersion model on the same candidates.
     """
 
-    # Smoke-only settings (seconds-long CI runs, no reported number): short movements,
-    # 2-3 candidates per goal and K 10 (K 20 cost the goal smoke runs ~13 % more CPU); every
-    # reported run uses the shared method of ``method()``.
+    # Smoke-only settings (a seconds-long CI run, no reported number): short movements, a
+    # coarse grid, 2 candidates per goal and K 10; every reported run uses the defaults.
     SMOKE = {
         "n_neighbors": 10,
         "duration": 20.0,
@@ -50,106 +61,140 @@ class Config(GoalTableConfig):
         "num_trials": 2,
         "num_replicates": 2,
         "num_bins": 2,
-        "taus": (1.0,),
     }
 
-    # An exception to the shared DEFAULT.num_actions = 20, for cost only: 200 replicates each
-    # simulate their own candidates (10 goals x 6 x 40 s: 451 s for the 200-replicate run;
-    # 20 x 60 s would take about 5x as long). The symbol settings (lags, K, selection,
-    # pseudocount) are the shared ones. So this SBC checks the model at 6 candidates per
-    # goal, a noisier likelihood than the default's (notes/inference_report.md). The
-    # candidates are as long as the demonstrations (candidate_duration None): the former
-    # 40-s candidates against 60-s demonstrations did not test what the product runs.
     _parameter_constraints = {
         "num_replicates": interval(Integral, 2, None, closed="left"),
         "num_bins": interval(Integral, 2, None, closed="left"),
-        "taus": each(interval(Real, 0, 1, closed="right")),
     }
 
-    goal_step: float = 0.1
-    num_trials: int = 6
-    num_replicates: int = 200
-    num_bins: int = 5
-    taus: tuple[float, ...] = (1.0, 0.3, 0.1)
+    seed: int = 12200
+    num_replicates: int = 300
+    num_bins: int = 10
+    compare_former: bool = True
+
+
+def truth_of(config: Config, seed: int) -> tuple[float, float]:
+    """The replicate's true goal ``~ Uniform(0, goal_max)`` and its PIT randomisation."""
+    rng = numpy_rng(seed, "sbc-truth")
+    return float(rng.uniform(0.0, config.goal_max)), float(rng.uniform())
+
+
+def sbc_cell(config: Config, seed: int) -> dict[str, Any]:
+    """One replicate through ``infer_goal`` (module-level: runs on any executor).
+
+    Returns:
+        ``truth``, ``cpu_s`` and, per model, ``pit_<m>``, ``indicator_pit_<m>``,
+        ``p_below_<m>``, ``mean_<m>``, ``sd_<m>``; ``skipped`` 1 when the demonstration
+        could not be inferred (a ``ValueError``: fewer than two swings).
+    """
+    import goalbayes.models.goal_table as gt
+    from goalbayes.diagnostics import sbc_replicate
+    from goalbayes.models.goal import infer_goal
+
+    truth, u = truth_of(config, seed)
+    t0 = time.process_time()
+    demo = config.demonstration(truth, seed)
+    axes = None if config.goal_step == 0.05 and config.goal_max == 0.9 else {"G": config.goals}
+    options = {"method": config.method(), "transient": config.transient, "progress": False}
+    if axes is not None:
+        options["grid"] = axes["G"]
+    captured: dict = {}
+    assemble = gt.assemble_table
+
+    def keep(*args: Any, **kwargs: Any):
+        captured["call"] = (args, kwargs)
+        return assemble(*args, **kwargs)
+
+    out: dict[str, Any] = {"truth": truth, "skipped": 0}
+    try:
+        gt.assemble_table = keep  # the same candidates for the former model
+        try:
+            posts = {"estimated": infer_goal(demo, seed=seed + CANDIDATE_OFFSET, **options)}
+        finally:
+            gt.assemble_table = assemble
+        if config.compare_former:
+            args, kwargs = captured["call"]
+            table = assemble(*args, **(kwargs | {"dispersion": "inflation"}))
+            posts["inflation"] = infer_goal(demo, table=table, progress=False)
+    except ValueError:
+        return out | {"skipped": 1, "cpu_s": time.process_time() - t0}
+    for name, post in posts.items():
+        pit, ipit, pb = sbc_replicate(post, truth, u, bound=config.theta_min)
+        out |= {
+            f"pit_{name}": pit, f"indicator_pit_{name}": ipit, f"p_below_{name}": pb,
+            f"mean_{name}": post.mean("G"), f"sd_{name}": post.sd("G"),
+        }  # fmt: skip
+    return out | {"cpu_s": time.process_time() - t0}
+
+
+def summarise(config: Config, cells: list[dict[str, Any]], model: str) -> dict[str, Any]:
+    """The SBC summary of one model over the finished replicates, with issue 22's targets."""
+    from goalbayes.diagnostics import sbc_summary
+
+    done = [c for c in cells if not int(c["skipped"]) and f"pit_{model}" in c]
+    truths = [float(c["truth"]) for c in done]
+    res = sbc_summary(
+        truths, [float(c[f"pit_{model}"]) for c in done],
+        [float(c[f"indicator_pit_{model}"]) for c in done],
+        [float(c[f"p_below_{model}"]) for c in done],
+        bound=config.theta_min, num_bins=config.num_bins,
+        num_skipped=sum(int(c["skipped"]) for c in cells),
+    )  # fmt: skip
+    below = np.asarray(truths) < config.theta_min
+    pb = np.asarray(res["p_below"], dtype=np.float64)
+    correct = np.where(below, pb, 1.0 - pb)
+    res["wrong_side_confident"] = {
+        "k": int((correct < 0.05).sum()),
+        "n": len(correct),
+        "fraction": float((correct < 0.05).mean()) if len(correct) else None,
+    }
+    return res
 
 
 def main(config: Config, run: RunDir) -> dict:
-    """Run SBC through ``infer_goal`` (:func:`goalbayes.diagnostics.sbc`) per tempering.
-
-    ``tau = 1`` is the stated model (no tempering); other ``taus`` are a sensitivity
-    analysis on the same replicates (one table per replicate, reused), never a choice.
-    """
+    """Run (or resume) the replicates as cells; summarise each model; draw the ranks."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from goalbayes.diagnostics import sbc
-    from goalbayes.models.goal import infer_goal
-
-    goals = config.goals
-    rng = numpy_rng(config.seed, "sbc")
-    truths = goals[rng.integers(len(goals), size=config.num_replicates)]
-    tables: dict = {}
-
-    def simulate_demo(truth: float, r: int):
-        return config.demonstration(truth, child_seed(config.seed, "demo", r))
-
-    def infer_at(tau: float):
-        def infer(demo, r: int):
-            if r not in tables:
-                tables[r] = config.likelihood_table(demo, child_seed(config.seed, "candidates", r))
-            return infer_goal(demo, table=tables[r].with_tempering(tau))
-
-        return infer
-
-    out: dict = {}
-    fig, axes = plt.subplots(
-        2, len(config.taus), figsize=(3.4 * len(config.taus), 5.6), constrained_layout=True,
-        squeeze=False,
-    )  # fmt: skip
-    for col, tau in enumerate(config.taus):
-        res = sbc(
-            simulate_demo, infer_at(tau), truths, bound=config.theta_min,
-            num_bins=config.num_bins, seed=config.seed,
-        )  # fmt: skip
-        label = f"tau={tau:g}"
-        out[label] = {
-            "uniformity": res["uniformity"],
-            "indicator_uniformity": res["indicator_uniformity"],
-            "coverage_50": res["coverage_50"],
-            "coverage_90": res["coverage_90"],
-            "by_side": res["by_side"],
-            "num_replicates": res["num_replicates"],
-            "num_skipped": res["num_skipped"],
-        }
-        for row, key, what in (
-            (0, "uniformity", "goal G"),
-            (1, "indicator_uniformity", "G < theta_min"),
-        ):
-            test = res[key]
-            ax = axes[row, col]
+    seeds = [config.seed + r for r in range(config.num_replicates)]
+    results = run.grid(sbc_cell, config, [(str(s), s) for s in seeds], name="sbc")
+    cells = [{k: np.asarray(v).item() for k, v in results[str(s)].items()} for s in seeds]
+    models = [m for m in MODELS if m == "estimated" or config.compare_former]
+    out = {m: summarise(config, cells, m) for m in models}
+    fig, axes = plt.subplots(2, len(models), figsize=(3.6 * len(models), 5.6),
+                             constrained_layout=True, squeeze=False)  # fmt: skip
+    for col, m in enumerate(models):
+        res = out[m]
+        for row, key, what in ((0, "uniformity", "goal G"),
+                               (1, "indicator_uniformity", "G < theta_min")):  # fmt: skip
+            test, ax = res[key], axes[row, col]
+            if test is None:
+                continue
             bins = np.arange(config.num_bins)
             ax.bar(bins, test["counts"], width=0.8, color="C0", label="replicates per rank")
-            ax.axhline(
-                res["num_replicates"] / config.num_bins, ls="--", c="k", lw=0.8, label="uniform"
-            )
+            ax.axhline(res["num_replicates"] / config.num_bins, ls="--", c="k", lw=0.8,
+                       label="uniform")  # fmt: skip
             ax.set_xticks(bins, [str(b) for b in bins])
-            ax.set(
-                title=f"{label}, {what}: p = {test['p_value']:.3g}",
-                xlabel="rank of the truth (integer bin)",
-                ylabel="replicates",
-            )
+            ax.set(title=f"{m}, {what}: p = {test['p_value']:.3g}",
+                   xlabel="rank of the truth (bin)", ylabel="replicates")  # fmt: skip
             ax.legend(fontsize=7)
     run.save_figure("sbc_rank_histograms.png", fig)
-    first = out[f"tau={config.taus[0]:g}"]
+    cpu = [float(c["cpu_s"]) for c in cells]
+    keep = ("uniformity", "indicator_uniformity", "coverage_50", "coverage_90", "by_side",
+            "num_replicates", "num_skipped", "wrong_side_confident")  # fmt: skip
+    first = out["estimated"]
     return {
-        "grid": goals.tolist(),
+        "grid": config.goals.tolist(),
+        "seeds": [seeds[0], seeds[-1]],
         "num_replicates": first["num_replicates"],
         "num_skipped": first["num_skipped"],
         "test": "chi-square on PIT rank bins (level 0.01: a calibrated posterior fails 1%)",
-        "stated_model": "tau=1 (no tempering); other taus are a sensitivity analysis",
-        "results": out,
+        "stated_model": "infer_goal's default configuration, no tempering",
+        "results": {m: {k: out[m][k] for k in keep} for m in models},
+        "cpu_seconds_per_replicate": {"median": float(np.median(cpu)), "total": float(sum(cpu))},
         "figure": "sbc_rank_histograms.png",
     }
 

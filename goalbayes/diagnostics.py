@@ -47,6 +47,8 @@ __all__ = [
     "exact_loo",
     "psis_loo",
     "sbc",
+    "sbc_replicate",
+    "sbc_summary",
     "sbc_uniformity",
     "to_inference_data",
 ]
@@ -536,16 +538,61 @@ def sbc(
             skipped += 1
             continue
         kept.append(float(truth))
-        pits.append(_pit(post, float(truth), u, target))
+        pit, ipit, pb = sbc_replicate(post, float(truth), u, bound=bound, target=target)
+        pits.append(pit)
         if bound is not None:
-            pb = post.prob_below(bound - 1e-9, target)
+            ipits.append(ipit)
             p_below.append(pb)
-            inside = float(truth) < bound - 1e-9
-            # indicator I = 1{x < bound}: P(I < i) + u P(I = i) with i the true indicator
-            ipits.append((1.0 - pb) + u * pb if inside else u * (1.0 - pb))
-    pit = np.asarray(pits)
+    return sbc_summary(
+        kept, pits, ipits if bound is not None else None, p_below, bound=bound,
+        num_bins=num_bins, num_skipped=skipped,
+    )  # fmt: skip
+
+
+def sbc_replicate(
+    posterior: Any, truth: float, u: float, *, bound: float | None = None,
+    target: str | None = None,
+) -> tuple[float, float | None, float | None]:  # fmt: skip
+    """One SBC replicate: the randomised PIT of the truth, of ``truth < bound`` and P(below).
+
+    Args:
+        posterior: The replicate's posterior (``prob_below``, ``cdf``).
+        truth: The value the replicate's data were simulated from.
+        u: A uniform draw of the PIT randomisation.
+        bound: The indicator's bound (``None``: no indicator).
+        target: The latent (default: the posterior's target).
+
+    Returns:
+        ``(pit, indicator_pit, p_below)``; the last two ``None`` without ``bound``.
+    """
+    pit = _pit(posterior, float(truth), u, target)
+    if bound is None:
+        return pit, None, None
+    pb = float(posterior.prob_below(bound - 1e-9, target))
+    inside = float(truth) < bound - 1e-9
+    # indicator I = 1{x < bound}: P(I < i) + u P(I = i) with i the true indicator
+    ipit = (1.0 - pb) + u * pb if inside else u * (1.0 - pb)
+    return pit, float(ipit), pb
+
+
+def sbc_summary(
+    truths: Sequence[float],
+    pits: Sequence[float],
+    indicator_pits: Sequence[float] | None = None,
+    p_below: Sequence[float] | None = None,
+    *,
+    bound: float | None = None,
+    num_bins: int = 10,
+    num_skipped: int = 0,
+) -> dict[str, Any]:
+    """Rank-uniformity tests and coverage of SBC replicates (:func:`sbc_replicate`'s).
+
+    Returns:
+        The dictionary :func:`sbc` returns.
+    """
+    pit = np.asarray(pits, dtype=np.float64)
     ranks = np.minimum((pit * num_bins).astype(int), num_bins - 1)
-    truths_kept = np.asarray(kept)
+    truths_kept = np.asarray(truths, dtype=np.float64)
 
     def coverage(mask: np.ndarray) -> dict[str, Any]:
         p = pit[mask]
@@ -558,7 +605,7 @@ def sbc(
     every = coverage(np.ones(len(pit), dtype=bool))
     out: dict[str, Any] = {
         "num_replicates": len(pit),
-        "num_skipped": skipped,
+        "num_skipped": int(num_skipped),
         "truths": truths_kept.tolist(),
         "pit": pit.tolist(),
         "ranks": ranks.tolist(),
@@ -566,15 +613,15 @@ def sbc(
         "coverage_50": every["coverage_50"],
         "coverage_90": every["coverage_90"],
     }
-    if bound is not None:
-        ipit = np.asarray(ipits)
+    if bound is not None and indicator_pits is not None:
+        ipit = np.asarray(indicator_pits, dtype=np.float64)
         iranks = np.minimum((ipit * num_bins).astype(int), num_bins - 1)
         below = truths_kept < bound - 1e-9
         out.update(
             indicator_pit=ipit.tolist(),
             indicator_ranks=iranks.tolist(),
             indicator_uniformity=sbc_uniformity(iranks, num_bins, num_bins) if len(ipit) else None,
-            p_below=p_below,
+            p_below=list(p_below or []),
             by_side={"below": coverage(below), "above": coverage(~below)},
         )
     return out

@@ -34,8 +34,6 @@ this setting is in notes/dimension_report.md ("Shared configuration" section, se
   held-out seeds 11000-11019 (59.5 % on development seeds 0-4) against 94.9 +- 2.1 % at
   K 3 / lags 20 (energy 93.9 %); either override alone stays near 75 %
   (:data:`goalbayes.studies.recognition.METHOD`, notes/recognition_report.md).
-* ``sbc_goal``: 6 candidates per goal instead of 20, for cost only (200 replicates, each
-  with its own candidates); the symbol settings are the shared ones.
 * ``completion_ablations``: 6 candidates per goal instead of 20, for cost only (a tuning
   study of many variants, each a whole Fig. 10 grid); the symbol settings are the shared
   ones.
@@ -205,11 +203,6 @@ EXCEPTIONS: dict[str, MethodException] = {
         DEFAULT.replace(embedding_lags=10),
         "the paper's Fig. 12 setting (embedding dimension 20 for one-swing demonstrations); "
         "kept to compare with the paper, not chosen by a held-out study.",
-    ),
-    "sbc_goal": MethodException(
-        DEFAULT.replace(num_actions=6),
-        "cost only: 200 SBC replicates each simulate their own candidates (10 goals x 6 x "
-        "40 s took 451 s); 20 x 60 s would take about 5 times as long.",
     ),
 }
 

@@ -372,13 +372,18 @@ def test_goal_targets(smoke_run):
 
 
 def test_sbc_goal(smoke_run):
-    _, s = smoke_run("sbc_goal")
-    assert s["num_replicates"] + s["num_skipped"] == 2 and s["results"]
+    run, s = smoke_run("sbc_goal")
+    assert s["num_replicates"] + s["num_skipped"] == 2
+    assert set(s["results"]) == {"estimated", "inflation"}  # the former model, same candidates
     for res in s["results"].values():
         test = res["uniformity"]
         assert sum(test["counts"]) == res["num_replicates"] == s["num_replicates"]
         assert 0.0 <= test["p_value"] <= 1.0
         assert 0.0 <= res["coverage_50"] <= res["coverage_90"] <= 1.0
+        assert 0 <= res["wrong_side_confident"]["k"] <= res["wrong_side_confident"]["n"]
+    # every replicate is a resumable cell named by its seed
+    cells = sorted(p.stem for p in (run.path / "cells" / "sbc").glob("*.npz"))
+    assert cells == [str(s["seeds"][0]), str(s["seeds"][1])]
 
 
 def test_irl_vs_dof(smoke_run):

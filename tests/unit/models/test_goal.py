@@ -385,22 +385,26 @@ def test_target_experiment_over_ten_seeds(tmp_path):
 
 
 @pytest.mark.slow
-def test_sbc_through_infer_goal_200_replicates(tmp_path):
-    """SBC of infer_goal with 200 replicates (sbc_goal defaults; tens of minutes).
+def test_sbc_through_infer_goal_at_the_default_configuration(tmp_path):
+    """SBC of infer_goal as it runs, 20 replicates (seeds 12200-12219; ~3-5 CPU-minutes).
 
-    Checks the structure and that the stated model (tau = 1) was run on >= 190 replicates
-    with per-side coverage reported; the measured ranks and coverage are in
-    notes/inference_report.md.
+    A configuration a user could run (sbc_goal's defaults, fewer replicates). Bounds fixed
+    before the run from the targets: at most 2 of 20 replicates with P(correct side) < 0.05
+    (at the 1 % target, P(>= 3 of 20) < 0.002) and 90 % coverage >= 0.7 (a calibrated
+    posterior falls below 14 of 20 with probability 0.002). The reported numbers (more
+    replicates) are in notes/sbc_goal_report.md.
     """
     from goalbayes.experiments import sbc_goal
     from goalbayes.workflow import RunDir
 
-    out = sbc_goal.main(sbc_goal.Config(), RunDir(tmp_path))
-    res = out["results"]["tau=1"]
-    assert res["num_replicates"] >= 190
+    config = sbc_goal.Config().replace(num_replicates=20, compare_former=False)
+    out = sbc_goal.main(config, RunDir(tmp_path))
+    res = out["results"]["estimated"]
+    assert res["num_replicates"] + res["num_skipped"] == 20 and res["num_replicates"] >= 18
+    assert res["wrong_side_confident"]["k"] <= 2
+    assert res["coverage_90"] >= 0.7
     for side in ("below", "above"):
         assert res["by_side"][side]["n"] > 0
-        assert 0 <= res["by_side"][side]["coverage_90"] <= 1
 
 
 def test_table_records_the_shared_method(failed):

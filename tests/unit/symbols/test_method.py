@@ -29,7 +29,7 @@ def test_exceptions_name_their_differences_and_reasons():
         "embedding_lags": (5, 20),
         "n_neighbors": (20, 3),
     }
-    assert EXCEPTIONS["sbc_goal"].differences() == {"num_actions": (20, 6)}
+    assert "sbc_goal" not in EXCEPTIONS  # SBC runs infer_goal's default (issue 22)
     from goalbayes.studies.recognition import METHOD  # the record is what recognition runs
 
     assert EXCEPTIONS["recognition"].method == METHOD
