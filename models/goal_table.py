@@ -6,27 +6,29 @@ counts ``H_n`` between the symbols of the Weibull-gamma mixture fitted on the de
 Row ``i`` of ``H_n`` (the transitions out of symbol ``i``) has the total ``n_ni``.
 
 Likelihood (the stated model). Given the imitator's goal ``G`` (and body), the
-demonstration is one realisation of the imitator's chain ``P(G)``, whose rows are known only
-through ``num_trials`` mental simulations (common random numbers over the grid):
+demonstration is one trial of the imitator: its chain ``P`` has rows ``P_i ~
+Dirichlet(kappa m_i(G))`` around the goal's mean chain ``m(G)``, as every candidate trial's
+has (a hierarchical Dirichlet-multinomial over trials), and the mean chain is known through
+``num_trials`` mental simulations (common random numbers over the grid):
 
-    P_i(G) ~ Dirichlet(alpha + C_i(G) / V(G))      (the Monte-Carlo uncertainty of row i)
+    P_i ~ Dirichlet(a_i(G)),  a_i = mbar_i * A_i kappa / (A_i + kappa)
     H_n[i, :] | P ~ Multinomial(n_ni, P_i)          (every swing, given the chain)
 
-``C(G)`` are the candidates' pooled counts, pooled also over neighbouring goals on the same
-side of the barrier with a Gaussian kernel of sd ``goal_bandwidth`` (0.2 rad by default): a
-local-likelihood surrogate of the chain as a smooth function of G (without it, the
-Monte-Carlo noise of each grid point's own candidates, not the demonstration, shaped the
-posterior within a side; :func:`smooth_over_goals`). ``alpha`` is the Dirichlet
-pseudocount; ``V(G) >= 1`` the between-trial variance inflation of the candidates' row
-proportions (serial dependence: a trial's counts are a sum of dependent transitions, so
-``C / V`` is their effective size; :func:`variance_inflation`). The row totals ``n_ni`` are
-conditioned on. Integrating ``P`` out, the swings form a Polya urn: swing ``n`` is
-Dirichlet-multinomial with concentration ``a + sum_{m<n} H_m`` (``a = alpha + C / V``), and
-these sequential terms multiply to the exact joint; the leave-one-out terms ``p(H_n | G,
-H_-n)`` (concentration ``a + sum_{m!=n} H_m``) are what exact LOO uses
-(:attr:`LikelihoodTable.log_lik`). Within a swing, transitions are first-order Markov given
-``P``; the swings share the one uncertain chain, so the evidence of many swings does not
-pile up beyond what the candidates can support.
+``mbar(G)`` is a local-linear surrogate of the candidates' pooled counts over G within each
+side of the barrier, ``A_i`` its precision (the fit's effective size over the trials'
+overdispersion, plus ``M alpha``; smaller where the fit is uncertain), and ``kappa`` and the
+surrogate's bandwidth are estimated per side by the leave-one-trial-out likelihood of the
+candidates (:func:`estimate_dispersion`, docs/science.md §4.5). ``alpha`` is the Dirichlet
+pseudocount. The former model, ``a = alpha + C / V`` with a clamped Pearson inflation
+``V >= 1`` and a kernel average over G (:func:`variance_inflation`,
+:func:`smooth_over_goals`), is kept as ``dispersion="inflation"``. The row totals ``n_ni``
+are conditioned on. Integrating ``P`` out, the swings form a Polya urn: swing ``n`` is
+Dirichlet-multinomial with concentration ``a + sum_{m<n} H_m``, and these sequential terms
+multiply to the exact joint; the leave-one-out terms ``p(H_n | G, H_-n)`` (concentration
+``a + sum_{m!=n} H_m``) are what exact LOO uses (:attr:`LikelihoodTable.log_lik`). Within a
+swing, transitions are first-order Markov given ``P``; the swings share the one uncertain
+chain, so the evidence of many swings does not pile up beyond what the candidates can
+support.
 
 No exponent is tuned: ``tempering`` stays 1 unless a caller asks for another value (for a
 sensitivity curve); how much the model down-weights the evidence against the plug-in
@@ -356,7 +358,7 @@ class DispersionFit:
             "model": "hierarchical Dirichlet-multinomial over trials (kappa per side), "
             "local-linear surrogate over G within each side; kappa and bandwidth by "
             "leave-one-trial-out likelihood",
-            "bandwidth_candidates": [float(h) for h in self.bandwidths],
+            "bandwidth_candidates": [round(float(h), 12) for h in self.bandwidths],
         }
         side = np.broadcast_to(np.asarray(side, dtype=bool), self.kappa.shape)
         for name, s in (("below", side), ("above", ~side)):
@@ -364,7 +366,7 @@ class DispersionFit:
                 out[name] = {
                     "kappa": float(np.median(self.kappa[s])),
                     "inflation": float(np.median(self.inflation[s])),
-                    "bandwidth": float(np.median(self.bandwidth[s])),
+                    "bandwidth": round(float(np.median(self.bandwidth[s])), 12),
                 }
         return out
 
@@ -556,14 +558,15 @@ class LikelihoodTable:
 
     Attributes:
         axes: Ordered ``name -> (n_a,)`` grid values (``"G"`` first, then body axes).
-        concentration: ``(*[n_a for each axis], M, M)`` Dirichlet concentrations
-            ``alpha + C / V`` of the imitator's chain at every grid point.
+        concentration: ``(*[n_a for each axis], M, M)`` Dirichlet concentrations of the
+            demonstration's chain at every grid point (:func:`estimate_dispersion`).
         log_lik: ``(*grid, n_obs)`` leave-one-swing-out log-likelihoods
             ``log p(H_n | G, H_-n)`` (for exact LOO).
         observation_counts: ``(n_obs, M, M)`` the observed swings' counts.
         tempering: Exponent on the likelihood; 1 (none) unless a caller sets it for a
             sensitivity analysis.
-        info: Settings (body, seeds, lags, inflation, implied tempering) of the run.
+        info: Settings (body, seeds, lags, the estimated dispersion: ``dispersion``,
+            ``kappa``, ``variance_inflation``, ``surrogate_bandwidth``; implied tempering).
         kinematic: The turning points of the same swings and candidates
             (:class:`~goalbayes.models.kinematic.KinematicTable`).
     """
