@@ -11,9 +11,9 @@ from what the protocol offers:
   ``cycle_starts`` member, the pendulum's bottom passages), each cycle one observation ``H_n``;
 * the candidates are one batched, common-random-numbers call of :meth:`Body.simulate` over the
   goal grid (default :meth:`Body.default_goals`), symbolised by the demonstration's mixture;
-* the concentrations ``alpha + C / V`` (:func:`~goalbayes.models.goal_table.variance_inflation`)
-  are pooled over neighbouring goals on the same side of the feasibility boundary that
-  :meth:`Body.is_infeasible` draws (:func:`~goalbayes.models.goal_table.smooth_over_goals`).
+* the concentrations come from the estimated dispersion model and the surrogate over G
+  (:func:`~goalbayes.models.goal_table.estimate_dispersion`), within each side of the
+  feasibility boundary that :meth:`Body.is_infeasible` draws.
 
 The result is a :class:`~goalbayes.models.goal_table.LikelihoodTable` over the one axis
 ``"G"`` (the body's goal parameter, whatever its :attr:`Body.goal_name`), which the Pyro
