@@ -19,9 +19,10 @@ side of the barrier, ``A_i`` its precision (the fit's effective size over the tr
 overdispersion, plus ``M alpha``; smaller where the fit is uncertain), and ``kappa`` and the
 surrogate's bandwidth are estimated per side by the leave-one-trial-out likelihood of the
 candidates (:func:`estimate_dispersion`, docs/science.md §4.5). ``alpha`` is the Dirichlet
-pseudocount. The former model, ``a = alpha + C / V`` with a clamped Pearson inflation
-``V >= 1`` and a kernel average over G (:func:`variance_inflation`,
-:func:`smooth_over_goals`), is kept as ``dispersion="inflation"``. The row totals ``n_ni``
+pseudocount. This is ``dispersion="estimated"``. The former model, ``a = alpha + C / V``
+with a clamped Pearson inflation ``V >= 1`` and a kernel average over G
+(:func:`variance_inflation`, :func:`smooth_over_goals`), is ``dispersion="inflation"`` and
+stays the default (:data:`DEFAULT_DISPERSION` says why). The row totals ``n_ni``
 are conditioned on. Integrating ``P`` out, the swings form a Polya urn: swing ``n`` is
 Dirichlet-multinomial with concentration ``a + sum_{m<n} H_m``, and these sequential terms
 multiply to the exact joint; the leave-one-out terms ``p(H_n | G, H_-n)`` (concentration
@@ -81,6 +82,7 @@ __all__ = [
     "local_linear_weights",
     "predictive_concentration",
     "DispersionFit",
+    "DEFAULT_DISPERSION",
     "implied_tempering",
     "matched_duration",
     "mean_run_length",
@@ -241,6 +243,12 @@ KAPPA_GRID = np.logspace(0.0, 8.0, 41)
 #: in units of the grid's median step (0, 0.05, ..., 0.3 rad on the pendulum's 0.05 grid).
 BANDWIDTH_STEPS = (0.0, 1.0, 2.0, 3.0, 4.0, 6.0)
 DISPERSION_MODELS = ("estimated", "inflation")
+#: The default dispersion model. Issue 22's held-out side targets (seeds 12300-12319, pi/8
+#: and pi/6, both kinds; notes/sbc_goal_report.md) were 76/80 with ``"estimated"`` against
+#: 79/80 with ``"inflation"`` on the same candidates (goal-achieved at pi/6 18/20, one
+#: confident wrong side at pi/8), so the former model stays the default and the estimated
+#: one is an option until it keeps the side answers.
+DEFAULT_DISPERSION = "inflation"
 
 
 def dm_rows(x: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -709,7 +717,7 @@ def build_likelihood_table(
     seed: int = 0,
     backend: str = DEFAULT_BACKEND,
     goal_bandwidth: float | None = None,
-    dispersion: str = "estimated",
+    dispersion: str = DEFAULT_DISPERSION,
     sensor: Sensor | None = None,
     progress: bool | None = None,
     body_invariance: str = "different",
@@ -741,13 +749,15 @@ def build_likelihood_table(
         tempering: Exponent in (0, 1]; 1 (the default) is the stated model itself.
         seed: Seed of the candidates (all grid points share trial ``j``'s noise).
         backend: Simulator backend.
-        goal_bandwidth: Kernel sd (rad) of the local-linear surrogate of the chain over G
-            within each side of the barrier (:func:`estimate_dispersion`); ``None`` (the
-            default) chooses it per side by held-out-trial likelihood on the candidates;
-            0 keeps every grid point's own candidates.
-        dispersion: ``"estimated"`` (default): the hierarchical Dirichlet-multinomial over
-            trials (kappa by held-out-trial likelihood); ``"inflation"``: the former
-            ``C / V`` with the kernel average (:func:`assemble_table`).
+        goal_bandwidth: Kernel sd (rad) pooling the candidates over G within each side of
+            the barrier; 0 keeps every grid point's own candidates. ``None`` (the default):
+            :data:`PENDULUM_GOAL_BANDWIDTH` for the kernel average of
+            ``dispersion="inflation"``; chosen per side by held-out-trial likelihood for the
+            local-linear surrogate of ``dispersion="estimated"``.
+        dispersion: ``"estimated"``: the hierarchical Dirichlet-multinomial over trials
+            with the local-linear surrogate (kappa and bandwidth by held-out-trial
+            likelihood); ``"inflation"`` (:data:`DEFAULT_DISPERSION`, see there why): the
+            former ``C / V`` with the kernel average (:func:`assemble_table`).
         sensor: The demonstration's sensor (:class:`~goalbayes.sim.sensor.Sensor`, at its
             interval); the candidates are simulated at the body's integration step and
             observed through it, so both sides of the likelihood see the same kind of
@@ -792,6 +802,8 @@ def build_likelihood_table(
     bar = _stage_bar(progress, int(np.prod([len(v) for v in axes.values()])) * num_trials)
     if goal_bandwidth is not None and not float(goal_bandwidth) >= 0:
         raise ValueError(f"goal_bandwidth must be >= 0, got {goal_bandwidth!r}")
+    if dispersion not in DISPERSION_MODELS:
+        raise ValueError(f"dispersion must be one of {DISPERSION_MODELS}, got {dispersion!r}")
     duration, matched = matched_duration(
         demonstration.num_steps, demonstration.dt, transient, duration
     )
@@ -954,7 +966,7 @@ def assemble_table(
     info: Mapping[str, Any],
     settings: Mapping[str, Any],
     kinematic: KinematicTable | None = None,
-    dispersion: str = "estimated",
+    dispersion: str = DEFAULT_DISPERSION,
 ) -> LikelihoodTable:
     """The one pipeline from candidate counts to the table (every body's builder ends here).
 
@@ -978,9 +990,9 @@ def assemble_table(
         settings: ``duration``, ``transient``, ``candidate_seed``, ``dt``, ``demo_steps``,
             ``candidate_steps``.
         kinematic: The turning points (pendulum only).
-        dispersion: ``"estimated"`` (default, :func:`estimate_dispersion`) or
-            ``"inflation"`` (the former ``C / V`` with its clamp and the kernel average of
-            sd ``goal_bandwidth``, default :data:`PENDULUM_GOAL_BANDWIDTH`; kept to compare).
+        dispersion: ``"estimated"`` (:func:`estimate_dispersion`) or ``"inflation"``
+            (:data:`DEFAULT_DISPERSION`: the former ``C / V`` with its clamp and the kernel
+            average of sd ``goal_bandwidth``, default :data:`PENDULUM_GOAL_BANDWIDTH`).
 
     Returns:
         The table, ``concentration`` ``(*grid, M, M)`` and ``log_lik`` ``(*grid, n_obs)``.
@@ -996,6 +1008,7 @@ def assemble_table(
         eff = smooth_over_goals(eff, axes["G"], None, h, side=side)
         conc = likelihood.pseudocount + eff
         estimated["dispersion"] = {"model": "variance inflation V >= 1, kernel average over G"}
+        goal_bandwidth = h
     else:
         fit = estimate_dispersion(
             counts, axes["G"], side, likelihood.pseudocount,

@@ -114,7 +114,8 @@ def test_pendulum_body_table_equals_the_pendulum_builder():
     shared = set(ref.info) - {"body", "demo_body", "goal_name", "method", "sensor"}
     arrays = {"variance_inflation", "kappa", "surrogate_bandwidth"}
     assert {k: got.info[k] for k in shared - arrays} == {k: ref.info[k] for k in shared - arrays}
-    for k in arrays:
+    assert set(arrays) & set(got.info) == set(arrays) & set(ref.info)
+    for k in set(arrays) & set(ref.info):
         np.testing.assert_array_equal(got.info[k], ref.info[k])
 
 

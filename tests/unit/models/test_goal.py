@@ -86,6 +86,31 @@ def test_table_shape_reproducible_untempered(failed):
         build_likelihood_table(demo, axes={"G": GOALS}, tempering="auto", **FAST)
 
 
+def test_estimated_dispersion_is_an_option_and_the_default_is_the_former_model(failed):
+    from goalbayes.models.goal_table import DEFAULT_DISPERSION
+    from goalbayes.models.inputs import _table_facts
+
+    _, tab = failed  # the default: alpha + C / V pooled by the 0.2-rad kernel average
+    assert DEFAULT_DISPERSION == "inflation" and tab.info["goal_bandwidth"] == 0.2
+    # seed 3 demonstration (15 s kept), 3 goals, 2 matched candidates: about 1 s
+    demo, goals, kw = _demo(0.0, duration=20.0), np.array([0.0, 0.2, 0.5]), dict(FAST)
+    kw |= {"num_trials": 2, "axes": {"G": goals}, "seed": 1}
+    former = build_likelihood_table(demo, **kw)
+    est = build_likelihood_table(demo, dispersion="estimated", **kw)
+    rec = est.info["dispersion"]
+    for side in ("below", "above"):
+        assert rec[side]["kappa"] >= 1 and rec[side]["inflation"] >= 1
+        assert rec[side]["bandwidth"] in rec["bandwidth_candidates"]
+    assert np.asarray(est.info["kappa"]).shape == (len(goals),)
+    np.testing.assert_array_equal(est.observation_counts, former.observation_counts)
+    assert np.isfinite(est.log_lik).all() and not np.array_equal(est.log_lik, former.log_lik)
+    settings, constant = _table_facts(est)  # arrays go to constant_data, not the settings
+    assert {"kappa", "surrogate_bandwidth", "variance_inflation"} <= set(constant)
+    assert "kappa" not in settings and settings["dispersion"] == rec
+    with pytest.raises(ValueError, match="dispersion must be one of"):
+        build_likelihood_table(demo, dispersion="v", **kw)
+
+
 def test_variance_inflation_is_one_for_multinomial_trials():
     rng = np.random.default_rng(0)
     p = rng.dirichlet(np.ones(4), size=4)
