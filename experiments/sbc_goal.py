@@ -5,9 +5,11 @@ prior of :func:`~goalbayes.models.goal.infer_goal`), simulate a demonstration of
 on the pendulum (theta_min = pi/8, 60 s with the first 10 s dropped: a 50-s series) and run
 ``infer_goal(demo, seed=s + 500000)`` at its default configuration: the default grid
 (0, 0.05, ..., 0.9 and the barrier), 20 candidates per goal as long as the demonstration,
-the estimated dispersion model, the grid engine, no tempering (the stated model only).
-``compare_former`` also scores the former dispersion model (``dispersion="inflation"``) on
-the *same* candidates, which costs one more table assembly.
+the grid engine, no tempering (the stated model only). Both dispersion models are scored on
+the *same* candidates (one simulation, two table assemblies): ``inflation``, the default
+(:data:`~goalbayes.models.goal_table.DEFAULT_DISPERSION`), and ``estimated``, the
+hierarchical Dirichlet-multinomial with the local-linear surrogate; ``compare_former=False``
+scores the estimated one only.
 
 Every replicate is a cell (``cells/sbc/<seed>.npz``) on the run's executor (serial,
 processes or Dask): a stopped run resumes where it stopped, and a run with more replicates
@@ -48,7 +50,8 @@ class Config(GoalTableConfig):
     Attributes:
         num_replicates: SBC replicates (seeds ``seed ... seed + num_replicates - 1``, >= 2).
         num_bins: Rank bins of the uniformity tests (>= 2).
-        compare_former: Also score the former dispersion model on the same candidates.
+        compare_former: Also score the former dispersion model (the default) on the same
+            candidates.
     """
 
     # Smoke-only settings (a seconds-long CI run, no reported number): short movements, a
@@ -110,7 +113,11 @@ def sbc_cell(config: Config, seed: int) -> dict[str, Any]:
     try:
         gt.assemble_table = keep  # the same candidates for the former model
         try:
-            posts = {"estimated": infer_goal(demo, seed=seed + CANDIDATE_OFFSET, **options)}
+            posts = {
+                "estimated": infer_goal(
+                    demo, seed=seed + CANDIDATE_OFFSET, dispersion="estimated", **options
+                )
+            }
         finally:
             gt.assemble_table = assemble
         if config.compare_former:
@@ -159,6 +166,8 @@ def main(config: Config, run: RunDir) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from goalbayes.models.goal_table import DEFAULT_DISPERSION
+
     seeds = [config.seed + r for r in range(config.num_replicates)]
     results = run.grid(sbc_cell, config, [(str(s), s) for s in seeds], name="sbc")
     cells = [{k: np.asarray(v).item() for k, v in results[str(s)].items()} for s in seeds]
@@ -193,6 +202,7 @@ def main(config: Config, run: RunDir) -> dict:
         "num_skipped": first["num_skipped"],
         "test": "chi-square on PIT rank bins (level 0.01: a calibrated posterior fails 1%)",
         "stated_model": "infer_goal's default configuration, no tempering",
+        "product_default": DEFAULT_DISPERSION,
         "results": {m: {k: out[m][k] for k in keep} for m in models},
         "cpu_seconds_per_replicate": {"median": float(np.median(cpu)), "total": float(sum(cpu))},
         "figure": "sbc_rank_histograms.png",
