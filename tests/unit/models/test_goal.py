@@ -86,6 +86,31 @@ def test_table_shape_reproducible_untempered(failed):
         build_likelihood_table(demo, axes={"G": GOALS}, tempering="auto", **FAST)
 
 
+def test_estimated_dispersion_is_an_option_and_the_default_is_the_former_model(failed):
+    from goalbayes.models.goal_table import DEFAULT_DISPERSION
+    from goalbayes.models.inputs import _table_facts
+
+    _, tab = failed  # the default: alpha + C / V pooled by the 0.2-rad kernel average
+    assert DEFAULT_DISPERSION == "inflation" and tab.info["goal_bandwidth"] == 0.2
+    # seed 3 demonstration (15 s kept), 3 goals, 2 matched candidates: about 1 s
+    demo, goals, kw = _demo(0.0, duration=20.0), np.array([0.0, 0.2, 0.5]), dict(FAST)
+    kw |= {"num_trials": 2, "axes": {"G": goals}, "seed": 1}
+    former = build_likelihood_table(demo, **kw)
+    est = build_likelihood_table(demo, dispersion="estimated", **kw)
+    rec = est.info["dispersion"]
+    for side in ("below", "above"):
+        assert rec[side]["kappa"] >= 1 and rec[side]["inflation"] >= 1
+        assert rec[side]["bandwidth"] in rec["bandwidth_candidates"]
+    assert np.asarray(est.info["kappa"]).shape == (len(goals),)
+    np.testing.assert_array_equal(est.observation_counts, former.observation_counts)
+    assert np.isfinite(est.log_lik).all() and not np.array_equal(est.log_lik, former.log_lik)
+    settings, constant = _table_facts(est)  # arrays go to constant_data, not the settings
+    assert {"kappa", "surrogate_bandwidth", "variance_inflation"} <= set(constant)
+    assert "kappa" not in settings and settings["dispersion"] == rec
+    with pytest.raises(ValueError, match="dispersion must be one of"):
+        build_likelihood_table(demo, dispersion="v", **kw)
+
+
 def test_variance_inflation_is_one_for_multinomial_trials():
     rng = np.random.default_rng(0)
     p = rng.dirichlet(np.ones(4), size=4)
@@ -385,22 +410,26 @@ def test_target_experiment_over_ten_seeds(tmp_path):
 
 
 @pytest.mark.slow
-def test_sbc_through_infer_goal_200_replicates(tmp_path):
-    """SBC of infer_goal with 200 replicates (sbc_goal defaults; tens of minutes).
+def test_sbc_through_infer_goal_at_the_default_configuration(tmp_path):
+    """SBC of infer_goal as it runs, 20 replicates (seeds 12200-12219; ~3-5 CPU-minutes).
 
-    Checks the structure and that the stated model (tau = 1) was run on >= 190 replicates
-    with per-side coverage reported; the measured ranks and coverage are in
-    notes/inference_report.md.
+    A configuration a user could run (sbc_goal's defaults, fewer replicates). Bounds fixed
+    before the run from the targets: at most 2 of 20 replicates with P(correct side) < 0.05
+    (at the 1 % target, P(>= 3 of 20) < 0.002) and 90 % coverage >= 0.7 (a calibrated
+    posterior falls below 14 of 20 with probability 0.002). The reported numbers (more
+    replicates) are in notes/sbc_goal_report.md.
     """
     from goalbayes.experiments import sbc_goal
     from goalbayes.workflow import RunDir
 
-    out = sbc_goal.main(sbc_goal.Config(), RunDir(tmp_path))
-    res = out["results"]["tau=1"]
-    assert res["num_replicates"] >= 190
+    config = sbc_goal.Config().replace(num_replicates=20, compare_former=False)
+    out = sbc_goal.main(config, RunDir(tmp_path))
+    res = out["results"]["estimated"]
+    assert res["num_replicates"] + res["num_skipped"] == 20 and res["num_replicates"] >= 18
+    assert res["wrong_side_confident"]["k"] <= 2
+    assert res["coverage_90"] >= 0.7
     for side in ("below", "above"):
         assert res["by_side"][side]["n"] > 0
-        assert 0 <= res["by_side"][side]["coverage_90"] <= 1
 
 
 def test_table_records_the_shared_method(failed):
