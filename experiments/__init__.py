@@ -47,13 +47,18 @@ EXPERIMENTS: dict[str, str] = {
     "peer_comparison": (
         "goalbayes vs sbi's NPE, NLE and rejection ABC: calibration, side answer, cost"
     ),
+    "online_posterior": "Goal posterior after every swing of an angle series, as it arrives",
+    "online_decision": (
+        "Online goal posterior: time to decision after every swing, beside kinematic"
+    ),
 }
 
 
 #: What ``goalbayes reproduce`` runs and report.md shows: every paper figure, the
 #: comparison of the goal models, then the second body (issue 17: the two-link arm's
 #: Simulations I and II, reproduce-sized by default), then the imitators with another body
-#: (issue 29), then goalbayes beside simulation-based inference (issue 24). Each declares
+#: (issue 29), then goalbayes beside simulation-based inference (issue 24), then the online
+#: posterior's time to decision (issue 25). Each declares
 #: ``PAPER`` and ``report_rows``.
 REPRODUCE: tuple[str, ...] = (
     *sorted(name for name in EXPERIMENTS if name.startswith("fig")),
@@ -62,6 +67,7 @@ REPRODUCE: tuple[str, ...] = (
     "arm_completion",
     "goal_other_body",
     "peer_comparison",
+    "online_decision",
 )
 
 

@@ -3,7 +3,8 @@
 Commands (``goalbayes COMMAND --help`` for each):
 
 - ``demo``: the built-in default job (:data:`DEMO_EXPERIMENT`) into a run directory.
-- ``infer PATH``: the goal posterior of an observed angle series (CSV or NPZ).
+- ``infer PATH``: the goal posterior of an observed angle series (CSV or NPZ); with
+  ``--online`` the posterior after every swing as the series arrives (``-``: stdin).
 - ``list``: the experiments, one line each.
 - ``run EXPERIMENT``: one experiment; its grid cells run serially, on a local process pool
   or on a Dask cluster; a killed run started again with the same command resumes.
@@ -51,6 +52,17 @@ INFER_OPTIONS: dict[str, str] = {
     "trial": "observed_trial",
     "model": "model",
     "prior": "prior",
+    "sensor_noise": "sensor_noise",
+    "quantisation": "quantisation",
+}
+#: The job ``goalbayes infer --online`` runs, and the ``infer`` options it takes.
+ONLINE_EXPERIMENT = "online_posterior"
+ONLINE_OPTIONS: dict[str, str] = {
+    "theta_min": "theta_min",
+    "noise_std": "noise_std",
+    "mass": "observed_mass",
+    "length": "observed_length",
+    "dt": "observed_dt",
     "sensor_noise": "sensor_noise",
     "quantisation": "quantisation",
 }
@@ -249,7 +261,40 @@ def _cmd_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_infer_online(args: argparse.Namespace) -> int:
+    """``infer --online``: one line per swing; the sequence and its plot in the run folder."""
+    module = _module(ONLINE_EXPERIMENT)
+    offline = [o for o in INFER_OPTIONS if o not in ONLINE_OPTIONS and getattr(args, o) is not None]
+    if offline:
+        names = ", ".join("--" + o.replace("_", "-") for o in offline)
+        raise CliError(f"--online takes no {names} (the causal grid posterior of the DoF model)")
+    if args.path != "-":
+        try:
+            regular_file(Path(args.path), "data file")
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+    overrides: dict[str, Any] = {"observed_path": args.path}
+    for option, field in ONLINE_OPTIONS.items():
+        if getattr(args, option) is not None:
+            overrides[field] = getattr(args, option)
+    cfg = _config(module, args, **overrides)
+    run, summary = _run_module(module, cfg, args, args.out)
+    d = summary.get("decision") or {}
+    if d.get("decided"):
+        print(f"decided: {d['decided']} after {d['time']:.2f} s of observation (swing "
+              f"{d['swing'] + 1}); thresholds {', '.join(map(str, cfg.thresholds))}")  # fmt: skip
+    else:
+        print("undecided: P(G < theta_min) never reached a threshold")
+    print(_answer(summary))
+    print(f"sequence: {run.path / 'online.csv'}, figure: {run.path / 'online_infeasible.png'}")
+    return 0
+
+
 def _cmd_infer(args: argparse.Namespace) -> int:
+    if getattr(args, "online", False):
+        return _cmd_infer_online(args)
+    if args.path == "-":
+        raise CliError("standard input ('-') needs --online")
     module = _module(INFER_EXPERIMENT)
     path = Path(args.path)
     try:
@@ -481,7 +526,16 @@ def build_parser() -> argparse.ArgumentParser:
         "time (s) and theta (rad) columns, or NPZ with time and theta arrays, or a file "
         "saved by Trajectory.save).",
     )
-    p.add_argument("path", metavar="PATH", help="the observed series (.csv or .npz)")
+    p.add_argument(
+        "path", metavar="PATH", help="the observed series (.csv or .npz; '-': stdin, --online)"
+    )
+    p.add_argument(
+        "--online",
+        action="store_true",
+        help="the posterior after every swing, from the past alone (causal mode): prints "
+        "P(G < theta_min), the mean and the 90 %% interval per swing; PATH '-' reads CSV "
+        "rows time,theta from standard input as they arrive",
+    )
     g = p.add_argument_group("the observed body")
     g.add_argument("--theta-min", type=_nonnegative_float, metavar="X", help="its bound (rad)")
     g.add_argument("--noise-std", type=_nonnegative_float, metavar="X", help="its motor noise")

@@ -21,6 +21,10 @@
   ``az.plot_posterior(idata.posterior_predictive, var_names=[name], ref_val=...)``. Run
   settings go to ``attrs``, with the log evidence and the hash of the observed series
   (``observation_sha256``, which :func:`compare` uses to decide "same recording").
+* :func:`online_inference_data` -- the posterior after every swing of an online run
+  (:class:`goalbayes.models.online.OnlineSequence`) as one InferenceData with a ``swing``
+  dimension: resampled draws of G per swing, the exact grid weights, P(infeasible), the
+  mean, the 90 % interval and the observation time of every swing.
 * :func:`exact_loo` -- leave-one-out on a grid posterior computed exactly,
   ``log p(y_i | y_-i) = -log sum_g p(g | y) exp(-log p(y_i | g, y_-i))`` (no PSIS), from a
   posterior or a saved InferenceData, as an ``arviz.ELPDData``.
@@ -45,6 +49,7 @@ from scipy.special import logsumexp
 __all__ = [
     "compare",
     "exact_loo",
+    "online_inference_data",
     "psis_loo",
     "sbc",
     "sbc_uniformity",
@@ -221,6 +226,62 @@ def to_inference_data(
             idata.add_groups(constant_data=xr.Dataset())
         for k, v in scalars.items():
             idata.constant_data[k] = ((), v)
+    return idata
+
+
+def online_inference_data(sequence: Any, *, num_draws: int = 1000, seed: int = 0):
+    """InferenceData of an online run: the posterior after every swing (``az.from_dict``).
+
+    Args:
+        sequence: An :class:`~goalbayes.models.online.OnlineSequence` (its ``posteriors``,
+            one grid posterior per completed swing, and ``records``).
+        num_draws: Draws of G per swing (i.i.d. resamples of the exact grid weights; one
+            chain, see the module docstring).
+        seed: Seed of the resampling (swing ``n`` uses ``seed + n``).
+
+    Returns:
+        ``az.InferenceData``: ``posterior["G"]`` dims ``(chain, draw, swing)``;
+        ``constant_data`` holds ``grid_posterior`` ``(swing, goal)``, ``goal``,
+        ``p_infeasible``, ``posterior_mean``, ``interval_low`` / ``interval_high`` (90 %
+        HDI) and ``time`` (s) per swing; ``attrs`` the preparation's settings.
+
+    Raises:
+        ValueError: if no swing was completed.
+    """
+    az = _az()
+    posts = list(sequence.posteriors)
+    if not posts:
+        raise ValueError("no complete swing: nothing to store")
+    draws = np.stack(
+        [p.sample(num_draws, seed=seed + n) for n, p in enumerate(posts)], axis=-1
+    )[None]  # (1, draw, swing)
+    goals = np.asarray(posts[0].values["G"], dtype=np.float64)
+    recs = list(sequence.records)
+    const = {
+        "goal": goals,
+        "grid_posterior": np.stack([np.asarray(p.weights) for p in posts]),
+        "grid_prior": np.asarray(posts[0].prior_weights),
+        "p_infeasible": np.array([r.p_infeasible for r in recs]),
+        "posterior_mean": np.array([r.mean for r in recs]),
+        "interval_low": np.array([r.low for r in recs]),
+        "interval_high": np.array([r.high for r in recs]),
+        "time": np.array([r.time for r in recs]),
+    }
+    dims = {"G": ["swing"], "goal": ["atom"], "grid_posterior": ["swing", "atom"],
+            "grid_prior": ["atom"]}  # fmt: skip
+    dims |= {k: ["swing"] for k in const if k not in dims}
+    attrs = {"engine": "grid", "target": "G", "note": GRID_NOTE, "online": 1,
+             "theta_min": float(sequence.theta_min),
+             "preparation_seconds": float(sequence.preparation_seconds)}  # fmt: skip
+    attrs.update({f"setting_{k}": v for k, v in _flat_settings(sequence.settings).items()})
+    idata = az.from_dict(
+        posterior={"G": draws},
+        constant_data=const,
+        coords={"swing": np.arange(len(posts)), "atom": np.arange(len(goals))},
+        dims=dims,
+        attrs=attrs,
+    )
+    idata.posterior.attrs["chain_statistics"] = CHAIN_NOTE
     return idata
 
 
