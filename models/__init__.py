@@ -15,6 +15,9 @@
 * :mod:`goalbayes.models.priors` -- priors usable with every engine (``ScaledBeta``);
 * :mod:`goalbayes.models.dimension`, :mod:`goalbayes.models.irl` -- the Weibull-gamma
   mixture and the Bayesian IRL model (``infer_goal(demo, model="irl")``);
+* :mod:`goalbayes.models.online` -- goal inference as the action unfolds: the causal mode
+  (alphabet and chains from the body alone, cached), :class:`OnlineGoalPosterior` (a
+  posterior after every swing) and :func:`infer_goal_online`;
 * :mod:`goalbayes.models.settings` -- the config bases of the goal experiments.
 
 ``infer_goal(demo, model=...)`` takes a name of :data:`~goalbayes.models.registry.MODELS`

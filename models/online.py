@@ -330,8 +330,10 @@ class _Symboliser:
             d = d.reshape(rows.size, kq)
             keep = d > 0
             ok = keep.sum(1) >= self.k
-            for r, i in zip(np.flatnonzero(ok), rows[ok], strict=True):
-                out[i] = d[r][keep[r]][: self.k]
+            plain = d[:, 0] > 0  # no repeat at all: the first K (the usual case)
+            out[rows[plain]] = d[plain, : self.k]
+            for r in np.flatnonzero(ok & ~plain):
+                out[rows[r]] = d[r][keep[r]][: self.k]
             rows = rows[~ok]
             kq *= 2
             if kq > self.n_ref:
