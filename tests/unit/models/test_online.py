@@ -226,3 +226,19 @@ def test_side_of_full_recordings_on_development_seeds():
             demo = simulate(body, EnergyController(goal), duration=60.0, seed=seed).drop(10.0)
             p = infer_goal_online(demo, seed=7).final.prob_infeasible()
             assert (p >= 0.95) if failed else (p <= 0.2), (seed, goal, p)
+
+
+def test_bad_arguments_are_refused(alphabet):
+    """An unknown swing model, a prior of the wrong size and NaN samples are refused; an
+    empty sequence has no InferenceData."""
+    from goalbayes.diagnostics import online_inference_data
+    from goalbayes.models.online import OnlineSequence
+
+    with pytest.raises(ValueError, match="dispersion"):
+        OnlineGoalPosterior(alphabet, dispersion="bogus")
+    with pytest.raises(ValueError, match="prior"):
+        OnlineGoalPosterior(alphabet, prior=[1.0, 2.0])
+    with pytest.raises(ValueError, match="NaN"):
+        OnlineGoalPosterior(alphabet).update([0.1, float("nan")])
+    with pytest.raises(ValueError, match="no complete swing"):
+        online_inference_data(OnlineSequence((), (), TM, 0.0))
