@@ -44,12 +44,12 @@ from goalbayes.diagnostics import OBSERVATION_HASH, series_hash
 from goalbayes.inference import GoalPosterior, run_engine
 from goalbayes.models.body_table import build_body_table, one_movement
 from goalbayes.models.goal_table import (
+    DEFAULT_DISPERSION,
     DEFAULT_GOAL_MAX,
     LikelihoodTable,
     TransitionRows,
     build_likelihood_table,
-    effective_counts,
-    smooth_over_goals,
+    chain_concentration,
     swing_observations,
 )
 from goalbayes.models.inputs import Request, observables, with_barrier
@@ -294,12 +294,15 @@ def holdout_check(table: LikelihoodTable, theta_min: float) -> dict[str, float]:
     if c is None or c.ndim != 4 or c.shape[1] < 2 or not below.any() or below.all():
         return {}
     pseudo = float(table.info["pseudocount"])
-    bandwidth = float(table.info["goal_bandwidth"])
+    bandwidth = table.info.get("goal_bandwidth")
+    dispersion = table.info.get("dispersion_model", DEFAULT_DISPERSION)
     kinds = np.array([0, int(np.flatnonzero(~below)[0])])
     p_below = np.empty((c.shape[1], 2))
     for t in range(c.shape[1]):
-        eff, _ = effective_counts(np.delete(c, t, axis=1), pseudo)
-        conc = pseudo + smooth_over_goals(eff, g, None, bandwidth, side=below)
+        conc = chain_concentration(
+            np.delete(c, t, axis=1), g, below, pseudo,
+            goal_bandwidth=bandwidth, dispersion=dispersion,
+        )[0]  # fmt: skip
         ll = dm_scores(conc, c[kinds, t])  # (2, n_G)
         w = np.exp(ll - ll.max(-1, keepdims=True))
         p_below[t] = (w * below).sum(-1) / w.sum(-1)

@@ -72,6 +72,7 @@ __all__ = [
     "BODY_AXES",
     "PENDULUM_GOAL_BANDWIDTH",
     "LikelihoodTable",
+    "chain_concentration",
     "assemble_table",
     "TransitionRows",
     "build_likelihood_table",
@@ -958,6 +959,55 @@ def check_candidate_length(candidate_steps: int, demo_steps: int, matched: bool)
         )  # pragma: no cover
 
 
+def chain_concentration(
+    counts: np.ndarray,
+    goals: np.ndarray,
+    side: np.ndarray,
+    pseudocount: float,
+    *,
+    goal_bandwidth: float | None,
+    dispersion: str = DEFAULT_DISPERSION,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any], float | None]:
+    """The demonstration's predictive concentration from candidate trial counts.
+
+    The one place the dispersion model is applied: :func:`assemble_table` builds a table
+    with it, and a check that rebuilds a table from a subset of the trials (the held-out
+    recording check) gets the same chain.
+
+    Args:
+        counts: ``(*grid, T, M, M)`` transition counts of each candidate trial.
+        goals: ``(n_G,)`` grid of G (the first grid axis).
+        side: ``(*grid)`` bool, the side of the barrier of every grid point.
+        pseudocount: Dirichlet pseudocount ``alpha``.
+        goal_bandwidth: Kernel sd along G; ``None``: the model's default (the kernel
+            average's :data:`PENDULUM_GOAL_BANDWIDTH`, or the surrogate's held-out choice).
+        dispersion: One of :data:`DISPERSION_MODELS`.
+
+    Returns:
+        ``(concentration (*grid, M, M), inflation (*grid,), estimated, bandwidth)``:
+        ``estimated`` holds what the model estimated (for ``table.info``), ``bandwidth`` the
+        kernel sd used (``None`` when the surrogate chose it per side).
+    """
+    if dispersion not in DISPERSION_MODELS:
+        raise ValueError(f"dispersion must be one of {DISPERSION_MODELS}, got {dispersion!r}")
+    if dispersion == "inflation":  # the former model: C / V, pooled by a kernel average
+        h = PENDULUM_GOAL_BANDWIDTH if goal_bandwidth is None else float(goal_bandwidth)
+        eff, inflation = effective_counts(np.asarray(counts), pseudocount)
+        eff = smooth_over_goals(eff, goals, None, h, side=side)
+        model = {"model": "variance inflation V >= 1, kernel average over G"}
+        return pseudocount + eff, inflation, {"dispersion": model}, h
+    fit = estimate_dispersion(
+        counts, goals, side, pseudocount,
+        bandwidths=None if goal_bandwidth is None else [float(goal_bandwidth)],
+    )  # fmt: skip
+    estimated = {
+        "dispersion": fit.record(side),
+        "kappa": fit.kappa,
+        "surrogate_bandwidth": fit.bandwidth,
+    }
+    return fit.concentration, fit.inflation, estimated, goal_bandwidth
+
+
 def assemble_table(
     axes: Mapping[str, np.ndarray],
     counts: np.ndarray,
@@ -1003,27 +1053,13 @@ def assemble_table(
     """
     shape = tuple(len(v) for v in axes.values())
     m = likelihood.n_symbols
-    if dispersion not in DISPERSION_MODELS:
-        raise ValueError(f"dispersion must be one of {DISPERSION_MODELS}, got {dispersion!r}")
-    estimated: dict[str, Any] = {}
-    if dispersion == "inflation":  # the former model: C / V, pooled by a kernel average
-        h = PENDULUM_GOAL_BANDWIDTH if goal_bandwidth is None else float(goal_bandwidth)
-        eff, inflation = effective_counts(np.asarray(counts), likelihood.pseudocount)
-        eff = smooth_over_goals(eff, axes["G"], None, h, side=side)
-        conc = likelihood.pseudocount + eff
-        estimated["dispersion"] = {"model": "variance inflation V >= 1, kernel average over G"}
-        goal_bandwidth = h
-    else:
-        fit = estimate_dispersion(
-            counts, axes["G"], side, likelihood.pseudocount,
-            bandwidths=None if goal_bandwidth is None else [float(goal_bandwidth)],
-        )  # fmt: skip
-        conc, inflation = fit.concentration, fit.inflation
-        estimated = {
-            "dispersion": fit.record(side),
-            "kappa": fit.kappa.reshape(shape),
-            "surrogate_bandwidth": fit.bandwidth.reshape(shape),
-        }
+    conc, inflation, estimated, goal_bandwidth = chain_concentration(
+        counts, axes["G"], side, likelihood.pseudocount,
+        goal_bandwidth=goal_bandwidth, dispersion=dispersion,
+    )  # fmt: skip
+    if "kappa" in estimated:
+        estimated["kappa"] = estimated["kappa"].reshape(shape)
+        estimated["surrogate_bandwidth"] = estimated["surrogate_bandwidth"].reshape(shape)
     out = dict(info) | {
         "num_trials": int(np.asarray(counts).shape[-3]),
         "duration": float(settings["duration"]),
@@ -1037,6 +1073,7 @@ def assemble_table(
         "pseudocount": float(likelihood.pseudocount),
         "candidate_seed": int(settings["candidate_seed"]),
         "goal_bandwidth": None if goal_bandwidth is None else float(goal_bandwidth),
+        "dispersion_model": dispersion,
         "likelihood": "shared-chain Dirichlet-multinomial (Polya urn over swings or cycles)",
         "variance_inflation": inflation.reshape(shape),
         **estimated,

@@ -225,7 +225,7 @@ def test_no_warning_for_a_confident_answer_the_data_support():
     assert recording_check(_conc(True), GOALS, 0.0, OBS, seed=0) == {}  # one side only
 
 
-def _trial_table(trials: int, seed: int, *, separated: bool):
+def _trial_table(trials: int, seed: int, *, separated: bool, dispersion: str = "inflation"):
     """A table of ``trials`` candidate trials per goal whose chains vary between trials.
 
     Seven goals, 4 symbols, 400 transitions per row and trial. Row 0 of each trial's chain
@@ -234,8 +234,9 @@ def _trial_table(trials: int, seed: int, *, separated: bool):
     goals of one side (as common random numbers make it); the other rows are the truth.
     ``separated``: the sides' truths differ; otherwise they are one chain, and nothing
     can tell the sides apart. The demonstration (10 swings of 40 per row) is a fresh trial.
+    ``dispersion``: the table's dispersion model (:func:`chain_concentration`).
     """
-    from models.goal_table import LikelihoodTable, effective_counts, smooth_over_goals
+    from models.goal_table import LikelihoodTable, chain_concentration
 
     goals = np.array([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
     below = goals < TM
@@ -255,9 +256,16 @@ def _trial_table(trials: int, seed: int, *, separated: bool):
             counts[k, t] = [rng.multinomial(400, row) for row in p]
     demo = chain(True)
     obs = np.stack([[rng.multinomial(40, row) for row in demo] for _ in range(10)]).astype(float)
-    eff, _ = effective_counts(counts, 0.5)
-    conc = 0.5 + smooth_over_goals(eff, goals, None, 0.2, side=below)
-    info = {"body": {"theta_min": TM}, "pseudocount": 0.5, "goal_bandwidth": 0.2}
+    h = 0.2 if dispersion == "inflation" else None
+    conc, _, _, h = chain_concentration(
+        counts, goals, below, 0.5, goal_bandwidth=h, dispersion=dispersion
+    )
+    info = {
+        "body": {"theta_min": TM},
+        "pseudocount": 0.5,
+        "goal_bandwidth": h,
+        "dispersion_model": dispersion,
+    }
     zeros = np.zeros((goals.size, obs.shape[0]))
     return LikelihoodTable({"G": goals}, conc, zeros, obs, 1.0, info, None, counts)
 
@@ -301,15 +309,30 @@ def test_the_holdout_check_passes_sides_that_differ():
             assert warn_if_cannot_tell(0.999, check, {"noise_sd": 5e-3}) is None
 
 
-def test_the_holdout_check_rebuilds_the_tables_concentrations():
-    """Held out nothing, the rebuild is the table itself (the same pipeline)."""
-    from models.goal_table import effective_counts, smooth_over_goals
+@pytest.mark.parametrize("dispersion", ["inflation", "estimated"])
+def test_the_holdout_check_rebuilds_the_tables_concentrations(dispersion):
+    """Held out nothing, the rebuild is the table itself (the same pipeline), under either
+    dispersion model; and the check runs on a table of the estimated model (whose
+    bandwidth is chosen per side, so the table records none)."""
+    from models.goal import holdout_check
+    from models.goal_table import chain_concentration, effective_counts, smooth_over_goals
 
-    table = _trial_table(3, 0, separated=True)
-    eff, _ = effective_counts(table.trial_counts, 0.5)
+    table = _trial_table(3, 0, separated=True, dispersion=dispersion)
     g = table.axes["G"]
-    again = 0.5 + smooth_over_goals(eff, g, None, 0.2, side=g < TM)
+    again = chain_concentration(
+        table.trial_counts, g, g < TM, 0.5,
+        goal_bandwidth=table.info["goal_bandwidth"], dispersion=dispersion,
+    )[0]  # fmt: skip
     np.testing.assert_array_equal(again, table.concentration)
+    if dispersion == "inflation":  # the former pipeline, spelled out
+        eff, _ = effective_counts(table.trial_counts, 0.5)
+        np.testing.assert_array_equal(
+            0.5 + smooth_over_goals(eff, g, None, 0.2, side=g < TM), table.concentration
+        )
+    else:
+        assert table.info["goal_bandwidth"] is None
+    check = holdout_check(table, TM)
+    assert check["holdout_trials"] == 3 and 0.0 <= check["holdout_power"] <= 1.0
 
 
 # --------------------------------------------------------------------------- CLI / config
