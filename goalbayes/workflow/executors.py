@@ -194,6 +194,26 @@ def _process_call(fn: CellFn, shared: Any, key: str, args: Any) -> tuple[str, An
     return key, out, time.process_time() - start
 
 
+def _start_forkserver() -> None:
+    """Start multiprocessing's fork server (if not running) without the working directory
+    on its ``sys.path``: Python 3.11's server imports its preloaded modules with ``''``
+    first (it ignores the parent's path), so a ``goalbayes`` folder in the working
+    directory (another checkout) would shadow the installed package in every worker.
+    ``PYTHONSAFEPATH`` (Python >= 3.11) drops that entry; only the server's start sees it.
+    """
+    from multiprocessing import forkserver
+
+    saved = os.environ.get("PYTHONSAFEPATH")
+    os.environ["PYTHONSAFEPATH"] = "1"
+    try:
+        forkserver.ensure_running()
+    finally:
+        if saved is None:
+            os.environ.pop("PYTHONSAFEPATH", None)
+        else:
+            os.environ["PYTHONSAFEPATH"] = saved
+
+
 class ProcessExecutor(Executor):
     """A local process pool, kept for the executor's lifetime (so across grids).
 
@@ -223,6 +243,7 @@ class ProcessExecutor(Executor):
             ctx = mp.get_context(self.start_method)
             if self.start_method == "forkserver":
                 ctx.set_forkserver_preload(["goalbayes.workflow.executors", fn.__module__])
+                _start_forkserver()
             self._pool = cf.ProcessPoolExecutor(
                 max_workers=self.workers,
                 mp_context=ctx,

@@ -184,3 +184,35 @@ def test_planted_symlinks_are_never_followed_to_delete_or_overwrite(tmp_path):
     assert (outside / "keep.npz").read_bytes() == b"not ours"
     assert (outside / "g" / "c0.npz").exists()  # the link is dropped, not its target
     assert not shutil_cells.is_symlink() and summary == {"total": 3}  # nothing stale resumed
+
+
+@pytest.mark.slow
+def test_process_workers_ignore_a_goalbayes_folder_in_the_working_directory(tmp_path):
+    """A `goalbayes` folder in the working directory (another checkout) shadowed the
+    installed package in every process-pool worker (Python 3.11's fork server imports with
+    the working directory first): BrokenProcessPool. A fresh process (its own fork server),
+    a decoy package that has no executors, two toy cells."""
+    import subprocess
+    import sys
+    import textwrap
+
+    decoy = tmp_path / "goalbayes" / "workflow"
+    decoy.mkdir(parents=True)
+    (tmp_path / "goalbayes" / "__init__.py").write_text("DECOY = True\n")
+    (decoy / "__init__.py").write_text("")
+    code = textwrap.dedent(
+        """
+        import sys
+        sys.path = [p for p in sys.path if p not in ("", ".")]
+        from goalbayes.workflow.executors import ProcessExecutor
+        from goalbayes.workflow.seeds import child_seed
+        with ProcessExecutor(2) as ex:
+            got = dict(ex.map_cells(child_seed, 7, [("a", "x"), ("b", "y")]))
+        assert got == {"a": child_seed(7, "x"), "b": child_seed(7, "y")}, got
+        print("ok")
+        """
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
