@@ -103,6 +103,7 @@ REPRODUCE_SECONDS: dict[str, float] = {
     "arm_completion": 57,
     "goal_other_body": 66,
     "peer_comparison": 30,
+    "online_decision": 50,
 }
 
 

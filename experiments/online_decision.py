@@ -78,7 +78,9 @@ class Config(GoalTableConfig):
     Attributes:
         num_seeds: Demonstration seeds per condition (``seed, seed + 1, ...``; 2 keeps
             ``goalbayes reproduce`` short, the held-out run sets 20).
-        thetas: The barriers theta_min of demonstrator and imitator (rad).
+        thetas: The barriers theta_min of demonstrator and imitator (rad); the default is
+            reproduce-sized (pi/8 alone: each barrier has its own preparation, about a
+            minute of CPU), the held-out run (configs/online_decision.toml) sets both.
         thresholds: ``(upper, lower)`` of a decision on P(infeasible).
         chunk: Samples per update call (10: a 0.1-s stream at 100 Hz).
         reference_trials: Actions per goal in the causal K-NN reference set.
@@ -88,7 +90,8 @@ class Config(GoalTableConfig):
         goal_bandwidth: Kernel sd (rad) pooling candidate counts over goals (0: none).
         kinematic_seeds: Seeds per condition with the kinematic model (0: none).
         kinematic_swings: Causal swings at whose end the kinematic model sees the series.
-        default_seeds: Seeds per condition with today's default infer_goal (0: none).
+        default_seeds: Seeds per condition with today's default infer_goal (0: none, the
+            reproduce-sized default: about 10 s a call; the held-out run sets 3).
     """
 
     NEEDS_BOUND = False
@@ -124,7 +127,7 @@ class Config(GoalTableConfig):
     }
 
     num_seeds: int = 2
-    thetas: tuple[float, ...] = (math.pi / 8, math.pi / 6)
+    thetas: tuple[float, ...] = (math.pi / 8,)
     thresholds: tuple[float, float] = (0.95, 0.05)
     chunk: int = 10
     reference_trials: int = 2
@@ -135,7 +138,7 @@ class Config(GoalTableConfig):
     goal_bandwidth: float = 0.0
     kinematic_seeds: int = 1
     kinematic_swings: tuple[int, ...] = (2, 3, 4, 6)
-    default_seeds: int = 1
+    default_seeds: int = 0
     seed: int = 16000  # held out (docs/seeds.md); settings chosen on 7000-7999
 
     def validate(self) -> None:
