@@ -19,8 +19,9 @@ summary (:func:`goalbayes.diagnostics.sbc_summary`): randomised PIT ranks of G a
 intervals on each side of the barrier, and the fraction of replicates whose posterior
 probability of the correct side is below 0.05 (issue 22's targets).
 
-Seeds (docs/seeds.md): replicates ``seed, seed + 1, ...``; the default 12200 is issue 22's
-held-out block.
+Seeds (docs/seeds.md): replicates ``seed, seed + 1, ...`` (the goal experiments' shared
+default 10000); the reported run is ``--seed 12200``, issue 22's held-out block
+(notes/sbc_goal_report.md).
 """
 
 from __future__ import annotations
@@ -71,7 +72,6 @@ class Config(GoalTableConfig):
         "num_bins": interval(Integral, 2, None, closed="left"),
     }
 
-    seed: int = 12200
     num_replicates: int = 300
     num_bins: int = 10
     compare_former: bool = True

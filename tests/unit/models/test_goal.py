@@ -411,7 +411,7 @@ def test_target_experiment_over_ten_seeds(tmp_path):
 
 @pytest.mark.slow
 def test_sbc_through_infer_goal_at_the_default_configuration(tmp_path):
-    """SBC of infer_goal as it runs, 20 replicates (seeds 12200-12219; ~3-5 CPU-minutes).
+    """SBC of infer_goal as it runs, 20 replicates (seeds 12200-12219; ~3 CPU-minutes).
 
     A configuration a user could run (sbc_goal's defaults, fewer replicates). Bounds fixed
     before the run from the targets: at most 2 of 20 replicates with P(correct side) < 0.05
@@ -422,9 +422,10 @@ def test_sbc_through_infer_goal_at_the_default_configuration(tmp_path):
     from goalbayes.experiments import sbc_goal
     from goalbayes.workflow import RunDir
 
-    config = sbc_goal.Config().replace(num_replicates=20, compare_former=False)
+    config = sbc_goal.Config().replace(num_replicates=20, seed=12200)
     out = sbc_goal.main(config, RunDir(tmp_path))
-    res = out["results"]["estimated"]
+    assert out["product_default"] == "inflation"
+    res = out["results"][out["product_default"]]  # the model infer_goal runs by default
     assert res["num_replicates"] + res["num_skipped"] == 20 and res["num_replicates"] >= 18
     assert res["wrong_side_confident"]["k"] <= 2
     assert res["coverage_90"] >= 0.7
