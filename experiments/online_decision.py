@@ -351,17 +351,19 @@ def main(config: Config, run: RunDir) -> dict:
     }
     pooled = [r for res in results.values() for rs in res.values() for r in rs]
     _plot(results, config, run)
-    return finite({
-        "conditions": results,
-        "targets": summary,
-        "preparation": preparation,
-        "wrong_total": _rate(sum(r["ever_wrong"] for r in pooled), len(pooled)),
-        "busy_ms_per_swing_median": float(np.median([r["busy_ms_per_swing"] for r in pooled])),
-        "thresholds": list(config.thresholds),
-        "method": config.method().to_dict(),
-        "seeds": [config.seed + k for k in range(config.num_seeds)],
-        "figure": "online_decision.png",
-    })
+    return finite(
+        {
+            "conditions": results,
+            "targets": summary,
+            "preparation": preparation,
+            "wrong_total": _rate(sum(r["ever_wrong"] for r in pooled), len(pooled)),
+            "busy_ms_per_swing_median": float(np.median([r["busy_ms_per_swing"] for r in pooled])),
+            "thresholds": list(config.thresholds),
+            "method": config.method().to_dict(),
+            "seeds": [config.seed + k for k in range(config.num_seeds)],
+            "figure": "online_decision.png",
+        }
+    )
 
 
 def _plot(results: Mapping[str, Mapping[str, list[dict]]], config: Config, run: RunDir) -> None:

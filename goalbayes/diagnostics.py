@@ -254,9 +254,9 @@ def online_inference_data(sequence: Any, *, num_draws: int = 1000, seed: int = 0
     posts = list(sequence.posteriors)
     if not posts:
         raise ValueError("no complete swing: nothing to store")
-    draws = np.stack(
-        [p.sample(num_draws, seed=seed + n) for n, p in enumerate(posts)], axis=-1
-    )[None]  # (1, draw, swing)
+    draws = np.stack([p.sample(num_draws, seed=seed + n) for n, p in enumerate(posts)], axis=-1)[
+        None
+    ]  # (1, draw, swing)
     goals = np.asarray(posts[0].values["G"], dtype=np.float64)
     recs = list(sequence.records)
     const = {
