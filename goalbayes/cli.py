@@ -515,13 +515,18 @@ def build_parser() -> argparse.ArgumentParser:
             "--dpi", type=_positive_float, metavar="N", help="raster figure resolution (120)"
         )
 
-    def executor_options(p: argparse.ArgumentParser) -> None:
+    def executor_options(p: argparse.ArgumentParser, *, pool_default: bool = False) -> None:
         g = p.add_argument_group("executor options (same seed, same numbers with every one)")
+        where = (
+            "this process, a local process pool (the default on two or more cores), or a "
+            "Dask cluster"
+            if pool_default
+            else "this process (default), a local process pool, or a Dask cluster"
+        )
         g.add_argument(
             "--executor",
             choices=("serial", "processes", "dask"),
-            help="where grid cells run: this process (default), a local process pool, or "
-            "a Dask cluster",
+            help=f"where grid cells run: {where}",
         )
         g.add_argument(
             "--workers", type=_positive_int, metavar="N", help="worker processes (default: cores)"
@@ -638,16 +643,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "reproduce",
-        help="every paper figure, the model comparison and the arm, then report.md",
+        help="every paper figure, the model comparison, the arm, other bodies, the peers "
+        "and the online posterior, then report.md",
         description="Run every experiment of the reproduction (goalbayes.experiments."
-        "REPRODUCE: the paper figures, model_comparison and the arm's arm_recognition and "
-        "arm_completion) into OUT/NAME, then write OUT/report.md: each of our numbers beside "
-        "the paper's (or the prediction's), with the figures. On two or more cores it uses "
-        "the processes executor by default (Fig. 6, 10 and 11's cells on the pool, then the "
-        "other experiments one per worker); manifest.json says where each ran.",
+        "REPRODUCE: the paper figures, model_comparison, the arm's arm_recognition and "
+        "arm_completion, goal_other_body, peer_comparison and online_decision, each at its "
+        "reproduce-sized default) into OUT/NAME, then write OUT/report.md: each of our "
+        "numbers beside the paper's (or the prediction's), with the figures. On two or more "
+        "cores it uses the processes executor by default (Fig. 6, 10 and 11's cells on the "
+        "pool, then the other experiments one per worker); manifest.json says where each ran.",
     )
     run_options(p, config=False)
-    executor_options(p)
+    executor_options(p, pool_default=True)
     p.add_argument("--only", metavar="NAMES", help="comma-separated subset of these experiments")
     p.set_defaults(func=_cmd_reproduce)
 
