@@ -118,11 +118,22 @@ def goal_grid(grid: Any, prior: tuple[float, float], theta_min: float) -> np.nda
 
 @contextlib.contextmanager
 def seeded(seed: int) -> Iterator[None]:
-    """Run a block with torch's global generator seeded (sbi draws from it), restoring it
-    afterwards so the caller's random state is untouched."""
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(int(seed))
-        yield
+    """Run a block with torch's global generator seeded (sbi draws from it) and one
+    intra-op thread, restoring both afterwards so the caller's state is untouched.
+
+    One thread makes the networks' sums run in one order: with torch's default thread
+    count (the cores here, one in a process-pool worker) NPE's posterior moved in its 7th
+    significant digit between ``goalbayes reproduce --executor serial`` and the pool. The
+    networks are small, so the cost is slight.
+    """
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(int(seed))
+            yield
+    finally:
+        torch.set_num_threads(threads)
 
 
 def grid_posterior(

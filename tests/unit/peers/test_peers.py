@@ -65,6 +65,26 @@ def test_same_seed_same_numbers(demo, method, tmp_path, monkeypatch):
     assert not list(tmp_path.iterdir())  # training wrote no file
 
 
+def test_training_runs_on_one_thread_and_restores_the_callers_count():
+    """The peers' sums run in one order whatever the process (a pool worker has one
+    intra-op thread, the main process one per core): NPE's posterior otherwise moved in its
+    7th digit between a serial and a pooled reproduce. The caller's count comes back, also
+    after an error."""
+    from goalbayes.peers._core import seeded
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        with seeded(0):
+            assert torch.get_num_threads() == 1
+        assert torch.get_num_threads() == 2
+        with pytest.raises(RuntimeError, match="inside"), seeded(0):
+            raise RuntimeError("inside")
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+
+
 def test_trained_weights_round_trip_through_the_cache(demo, tmp_path: Path):
     from goalbayes.workflow.cache import Cache
 
