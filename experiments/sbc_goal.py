@@ -91,7 +91,6 @@ def sbc_cell(config: Config, seed: int) -> dict[str, Any]:
         ``p_below_<m>``, ``mean_<m>``, ``sd_<m>``; ``skipped`` 1 when the demonstration
         could not be inferred (a ``ValueError``: fewer than two swings).
     """
-    import goalbayes.models.goal_table as gt
     from goalbayes.diagnostics import sbc_replicate
     from goalbayes.models.goal import infer_goal
 
@@ -102,28 +101,15 @@ def sbc_cell(config: Config, seed: int) -> dict[str, Any]:
     options = {"method": config.method(), "transient": config.transient, "progress": False}
     if axes is not None:
         options["grid"] = axes["G"]
-    captured: dict = {}
-    assemble = gt.assemble_table
-
-    def keep(*args: Any, **kwargs: Any):
-        captured["call"] = (args, kwargs)
-        return assemble(*args, **kwargs)
-
+    # the same candidate seed for both models: the same candidates (common random numbers),
+    # simulated again rather than taken from inside the first call
+    models = ("estimated", "inflation") if config.compare_former else ("estimated",)
     out: dict[str, Any] = {"truth": truth, "skipped": 0}
     try:
-        gt.assemble_table = keep  # the same candidates for the former model
-        try:
-            posts = {
-                "estimated": infer_goal(
-                    demo, seed=seed + CANDIDATE_OFFSET, dispersion="estimated", **options
-                )
-            }
-        finally:
-            gt.assemble_table = assemble
-        if config.compare_former:
-            args, kwargs = captured["call"]
-            table = assemble(*args, **(kwargs | {"dispersion": "inflation"}))
-            posts["inflation"] = infer_goal(demo, table=table, progress=False)
+        posts = {
+            m: infer_goal(demo, seed=seed + CANDIDATE_OFFSET, dispersion=m, **options)
+            for m in models
+        }
     except ValueError:
         return out | {"skipped": 1, "cpu_s": time.process_time() - t0}
     for name, post in posts.items():
