@@ -86,7 +86,7 @@ class Config(GoalTableConfig):
         reference_trials: Actions per goal in the causal K-NN reference set.
         causal_seconds: Kept seconds of each reference and candidate action.
         fit_rows: Candidate rows the causal alphabet is fitted on.
-        dispersion: The swing model of the causal mode (swing or table).
+        dispersion: The swing model of the causal mode (swing, table or mixture).
         goal_bandwidth: Kernel sd (rad) pooling candidate counts over goals (0: none).
         kinematic_seeds: Seeds per condition with the kinematic model (0: none).
         kinematic_swings: Causal swings at whose end the kinematic model sees the series.
@@ -261,7 +261,10 @@ def condition_summary(rows: list[dict[str, Any]], demo: str) -> dict[str, Any]:
     """Decision times, wrong decisions, full-recording sides and costs of one condition."""
     n = len(rows)
     right_t = [r["decision_time"] for r in rows if r["right"] and not r["ever_wrong"]]
-    times = np.array([r["decision_time"] if r["right"] else np.inf for r in rows])
+    # a wrong decision counts as never, also one made after a right one
+    times = np.array(
+        [r["decision_time"] if r["right"] and not r["ever_wrong"] else np.inf for r in rows]
+    )
     op, thr = SIDE_TARGETS[demo]
     final = np.array([r["final_p"] for r in rows])
     side_ok = final >= thr if op == ">=" else final <= thr

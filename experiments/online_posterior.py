@@ -28,6 +28,7 @@ from goalbayes._validation import interval, one_of
 from goalbayes.models.online import DISPERSIONS, OnlineGoalPosterior, decision, prepare_causal
 from goalbayes.models.settings import GoalTableConfig
 from goalbayes.sim import Pendulum
+from goalbayes.sim.io import UNIFORM_TOLERANCE
 from goalbayes.sim.sensor import Sensor
 from goalbayes.workflow import ConfigError, RunDir, child_seed, report, script_main
 
@@ -54,7 +55,7 @@ class Config(GoalTableConfig):
         thresholds: ``(upper, lower)`` of the decision on P(infeasible).
         chunk: Samples per update when the series is a file.
         reference_trials, causal_seconds, fit_rows: The causal preparation.
-        dispersion: The swing model (swing or table).
+        dispersion: The swing model (swing, table or mixture).
         goal_bandwidth: Kernel sd (rad) pooling candidate counts over goals.
         causal_seed: Root seed of the preparation (``None``: ``child_seed(seed, "causal")``).
     """
@@ -144,6 +145,25 @@ def _rows(stream: TextIO) -> Iterator[tuple[float, float]]:
         yield values[0], values[1]
 
 
+def check_step(i: int, t: float, last: float, dt: float) -> None:
+    """Refuse a streamed sample that is not ``dt`` after the one before.
+
+    A stream cannot be resampled as it arrives (a file can: ``load_series`` fits the
+    interval and fills gaps), so a jittered or gapped stream would be read at the wrong
+    interval.
+
+    Raises:
+        ConfigError: The step differs from ``dt`` by more than ``UNIFORM_TOLERANCE``; the
+            message names the sample and its time.
+    """
+    if abs((t - last) - dt) > UNIFORM_TOLERANCE * dt:
+        raise ConfigError(
+            f"standard input sample {i} (time {t}): {t - last:g} s after the one before, "
+            f"the stream's interval is {dt:g} s (+-{100 * UNIFORM_TOLERANCE:g} %); stream "
+            "uniformly sampled data, or pass a file to resample it"
+        )
+
+
 def _say(rec: Any, tm: float) -> str:
     return (
         f"swing {rec.swing + 1:3d}  t = {rec.time:7.2f} s  P(G < {tm:.3f}) = "
@@ -170,7 +190,9 @@ def main(config: Config, run: RunDir) -> dict:
         from goalbayes.sim.io import load_series
 
         t, theta = load_series(config.observed_path, body=body, dt=config.observed_dt)
-        dt = float(np.median(np.diff(t)))
+        # the reader's uniform grid; 12 digits, so that a clean 0.01-s file keys the same
+        # cached preparation as a 0.01-s demonstration
+        dt = float(f"{np.median(np.diff(t)):.12g}")
     else:
         demo = config.demonstration(config.demo_goal, child_seed(config.seed, "demo")).trial(0)
         theta, dt = demo.theta.reshape(-1).numpy(), float(demo.dt)
@@ -196,7 +218,10 @@ def main(config: Config, run: RunDir) -> dict:
 
     if rows is not None:
         feed(theta)
-        for _, th in rows:  # one sample at a time, as it arrives
+        last = first[1][0]
+        for i, (t, th) in enumerate(rows, 3):  # one sample at a time, as it arrives
+            check_step(i, t, last, dt)
+            last = t
             feed(np.array([th]))
     else:
         for i in range(0, len(theta), config.chunk):

@@ -18,8 +18,9 @@ the imitator's body (and the sensor, and the method settings) alone, prepared on
    their lengths need not match (the reference size is fixed).
 3. *Chains.* Every candidate's transitions, counted per goal, become the Dirichlet
    concentrations of the goal's chain through :func:`candidate_concentration`, the one place
-   where the dispersion model enters (today the table's: effective counts ``C / V`` pooled
-   over neighbouring goals within a side, plus the pseudocount).
+   where the dispersion model enters (by default ``"swing"``: every swing its own Dirichlet
+   rows around the goal's chain, no pooling over goals; ``"table"`` is the table's
+   ``C / V``, ``"mixture"`` a hit / no-hit mixture of swings).
 
 Online (:class:`OnlineGoalPosterior`): samples are unwrapped, embedded and symbolised as
 they arrive; a swing (bottom passage to bottom passage, as
@@ -38,8 +39,10 @@ never pickle).
 
 from __future__ import annotations
 
+import math
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -53,7 +56,6 @@ from goalbayes.dimension.mixture import reference_scale
 from goalbayes.features import bottom_passages, delay_embed
 from goalbayes.inference import EngineResult, GoalPosterior, InfeasibleGoals
 from goalbayes.models.goal_table import (
-    PENDULUM_GOAL_BANDWIDTH,
     default_goal_grid,
     dm_log_lik,
     effective_counts,
@@ -135,7 +137,7 @@ def candidate_concentration(
     goals: np.ndarray,
     side: np.ndarray,
     pseudocount: float,
-    bandwidth: float = PENDULUM_GOAL_BANDWIDTH,
+    bandwidth: float = CAUSAL_GOAL_BANDWIDTH,
     *,
     dispersion: str = "swing",
     swing_counts: np.ndarray | None = None,
@@ -192,7 +194,7 @@ def swing_components(
     goals: np.ndarray,
     side: np.ndarray,
     pseudocount: float,
-    bandwidth: float = PENDULUM_GOAL_BANDWIDTH,
+    bandwidth: float = CAUSAL_GOAL_BANDWIDTH,
     *,
     dispersion: str = "mixture",
     swing_counts: np.ndarray | None = None,
@@ -732,10 +734,19 @@ def learning_rate(
             diffs.append(t[wrong] - t[b])
     if not diffs:
         return 1.0, float("nan")
-    best, worst = float(rates[0]), float("nan")
-    for eta in np.sort(np.asarray(rates, dtype=np.float64)):
+    ordered = np.sort(np.asarray(rates, dtype=np.float64))
+    best, worst = float(ordered[0]), float("nan")
+    for i, eta in enumerate(ordered):
         w = max(float((logsumexp(eta * d, axis=1) - np.log(d.shape[1])).max()) for d in diffs)
         if w > 0:
+            if i == 0:  # not even the smallest rate holds: say so, and report its excess
+                warnings.warn(
+                    f"no learning rate tried holds the calibration (the smallest, {eta:g}, "
+                    f"gives a wrong-side excess of {w:.3g} > 0); using it",
+                    UserWarning,
+                    stacklevel=2,
+                )
+                worst = w
             break
         best, worst = float(eta), w
     return best, worst
@@ -843,6 +854,11 @@ class OnlineGoalPosterior:
         """
         start = time.perf_counter()
         if isinstance(samples, Trajectory):
+            if not math.isclose(float(samples.dt), self.alphabet.dt, rel_tol=1e-6):
+                raise ValueError(
+                    f"samples are {samples.dt:g} s apart, the preparation's are "
+                    f"{self.alphabet.dt:g} s: prepare the causal mode at the recording's interval"
+                )
             samples = one_trial(samples, what="samples").theta.reshape(-1).numpy()
         x = np.atleast_1d(np.asarray(samples, dtype=np.float64)).reshape(-1)
         if not np.isfinite(x).all():
@@ -931,6 +947,7 @@ class OnlineGoalPosterior:
             "model": "dof-causal",
             "dispersion": self.dispersion,
             "learning_rate": self.learning_rate,
+            "tempered_log_evidence": float(log_z) if n else 0.0,
             "body": {"theta_min": a.theta_min, "length": a.length},
             "n_symbols": a.n_symbols,
             "swings": n,
@@ -948,7 +965,9 @@ class OnlineGoalPosterior:
             prior_weights=self.prior_weights,
             engine="grid",
             target="G",
-            log_evidence=log_z if n else 0.0,
+            # the evidence of a tempered likelihood is no marginal likelihood: kept in the
+            # settings, and NaN for anything that compares evidences
+            log_evidence=(log_z if n else 0.0) if self.learning_rate == 1.0 else float("nan"),
         )
         const = {"observation_counts": np.stack(self._obs)} if n else {}
         return GoalPosterior.from_engine(

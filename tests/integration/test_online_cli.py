@@ -51,3 +51,18 @@ def test_online_refuses_offline_options_and_stdin_needs_online(tmp_path, capsys)
     assert "--online takes no --engine" in capsys.readouterr().err
     assert main(["infer", "-"]) == 2
     assert "needs --online" in capsys.readouterr().err
+
+
+def test_a_stream_that_is_not_uniform_is_refused_at_its_sample():
+    """Standard input cannot be resampled as it arrives: a jittered step (2 ms at 50 Hz)
+    or a dropped sample is refused with the sample's number and time; a uniform step, in
+    the float sums of CSV times, passes."""
+    from goalbayes.experiments import load
+    from goalbayes.workflow import ConfigError
+
+    check_step = load("online_posterior").check_step
+    check_step(3, 0.03, 0.02, 0.01)  # 0.03 - 0.02 is 0.00999... in binary
+    with pytest.raises(ConfigError, match=r"sample 7 \(time 0\.142\)"):
+        check_step(7, 0.142, 0.12, 0.02)
+    with pytest.raises(ConfigError, match="0.04 s after the one before"):
+        check_step(9, 0.2, 0.16, 0.02)

@@ -132,7 +132,10 @@ def test_sequence_and_inference_data(alphabet, demo, body):
     kwargs = {k: v for k, v in PREP.items() if k != "goals"}
     seq = infer_goal_online(demo, grid=PREP["goals"], chunk=50, on_swing=seen.append, **kwargs)
     assert len(seq) == len(seen) >= 3
-    assert seq.final.prob_infeasible() == seq.records[-1].p_infeasible
+    # the record's P against the final posterior's weights below the barrier, summed here
+    g, w = seq.final.values["G"], seq.final.weights
+    below = float(w[g < body.theta_min - 1e-12].sum())
+    assert abs(seq.records[-1].p_infeasible - below) <= 1e-12
     idata = seq.to_inference_data(num_draws=50)
     assert idata.posterior["G"].dims == ("chain", "draw", "swing")
     assert idata.posterior["G"].shape == (1, 50, len(seq))
