@@ -67,7 +67,8 @@ def test_inflation_estimate_tells_dispersed_from_multinomial_trials():
 
 
 def test_predictive_concentration_matches_the_compound_moments():
-    # P ~ Dir(kappa m), m ~ Dir(A mbar): Monte Carlo variance (seed 0, 200k draws, 3 %)
+    # P ~ Dir(kappa m), m ~ Dir(A mbar): Monte Carlo variance (seed 0, 20 000 compound
+    # draws, 5 %)
     rng = np.random.default_rng(0)
     mbar, big_a, kappa = np.array([0.9, 0.07, 0.03]), 300.0, 150.0
     m = rng.dirichlet(big_a * mbar, size=200_000)

@@ -312,8 +312,8 @@ def test_the_holdout_check_passes_sides_that_differ():
 @pytest.mark.parametrize("dispersion", ["inflation", "estimated"])
 def test_the_holdout_check_rebuilds_the_tables_concentrations(dispersion):
     """Held out nothing, the rebuild is the table itself (the same pipeline), under either
-    dispersion model; and the check runs on a table of the estimated model (whose
-    bandwidth is chosen per side, so the table records none)."""
+    dispersion model (the estimated one chooses its bandwidth per side, so its table records
+    none); and the check tells the sides apart under either model."""
     from models.goal import holdout_check
     from models.goal_table import chain_concentration, effective_counts, smooth_over_goals
 
@@ -331,8 +331,20 @@ def test_the_holdout_check_rebuilds_the_tables_concentrations(dispersion):
         )
     else:
         assert table.info["goal_bandwidth"] is None
-    check = holdout_check(table, TM)
-    assert check["holdout_trials"] == 3 and 0.0 <= check["holdout_power"] <= 1.0
+    # the check tells the sides apart under either model: separated sides pass on every
+    # synthetic seed 0-9, one chain for both sides fails on at least 8 of 10 (measured:
+    # 10/10 and 9/10 under both models)
+    power = {
+        sep: [
+            holdout_check(_trial_table(3, s, separated=sep, dispersion=dispersion), TM)[
+                "holdout_power"
+            ]
+            for s in range(10)
+        ]
+        for sep in (True, False)
+    }
+    assert min(power[True]) >= 2 / 3
+    assert sum(p < 2 / 3 for p in power[False]) >= 8, power[False]
 
 
 # --------------------------------------------------------------------------- CLI / config
