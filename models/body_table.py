@@ -11,9 +11,10 @@ from what the protocol offers:
   ``cycle_starts`` member, the pendulum's bottom passages), each cycle one observation ``H_n``;
 * the candidates are one batched, common-random-numbers call of :meth:`Body.simulate` over the
   goal grid (default :meth:`Body.default_goals`), symbolised by the demonstration's mixture;
-* the concentrations come from the estimated dispersion model and the surrogate over G
-  (:func:`~goalbayes.models.goal_table.estimate_dispersion`), within each side of the
-  feasibility boundary that :meth:`Body.is_infeasible` draws.
+* the concentrations come from the table's dispersion model
+  (:func:`~goalbayes.models.goal_table.chain_concentration`: by default the variance
+  inflation and kernel average over G, ``dispersion="estimated"`` the estimated model),
+  within each side of the feasibility boundary that :meth:`Body.is_infeasible` draws.
 
 The result is a :class:`~goalbayes.models.goal_table.LikelihoodTable` over the one axis
 ``"G"`` (the body's goal parameter, whatever its :attr:`Body.goal_name`), which the Pyro
@@ -193,9 +194,10 @@ def build_body_table(
         transient: Seconds dropped from the start of every candidate.
         goal_bandwidth: Kernel sd (in the goal's unit) pooling candidate counts over
             neighbouring goals on the same side of the feasibility boundary; 0 keeps every
-            goal's own candidates. ``None``: chosen by held-out-trial likelihood for a
-            :class:`~goalbayes.sim.PendulumBody`
-            (:func:`~goalbayes.models.goal_table.estimate_dispersion`), 0 for other bodies.
+            goal's own candidates. ``None``: for a :class:`~goalbayes.sim.PendulumBody` the
+            dispersion model's default (the kernel average's 0.2 rad; chosen per side by
+            held-out-trial likelihood under ``dispersion="estimated"``), 0 for other
+            bodies.
         tempering: Exponent in (0, 1]; 1 (the default) is the stated model itself.
         seed: Seed of the candidates (every goal shares trial ``j``'s random numbers).
         candidates: The candidates already simulated (to share them between

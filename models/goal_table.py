@@ -568,7 +568,7 @@ class LikelihoodTable:
     Attributes:
         axes: Ordered ``name -> (n_a,)`` grid values (``"G"`` first, then body axes).
         concentration: ``(*[n_a for each axis], M, M)`` Dirichlet concentrations of the
-            demonstration's chain at every grid point (:func:`estimate_dispersion`).
+            demonstration's chain at every grid point (:func:`chain_concentration`).
         log_lik: ``(*grid, n_obs)`` leave-one-swing-out log-likelihoods
             ``log p(H_n | G, H_-n)`` (for exact LOO).
         observation_counts: ``(n_obs, M, M)`` the observed swings' counts.
@@ -1024,9 +1024,10 @@ def assemble_table(
 ) -> LikelihoodTable:
     """The one pipeline from candidate counts to the table (every body's builder ends here).
 
-    The demonstration's predictive concentration from the estimated dispersion model and
-    the surrogate over G (:func:`estimate_dispersion`; ``dispersion="inflation"``: the
-    former ``alpha + C / V`` pooled by a kernel average); the leave-one-swing-out terms
+    The demonstration's predictive concentration from the table's dispersion model
+    (:func:`chain_concentration`: by default ``alpha + C / V`` pooled by a kernel average,
+    ``dispersion="estimated"`` the estimated model and the surrogate over G); the
+    leave-one-swing-out terms
     (:func:`dm_log_lik`); the settings every table records.
 
     Args:
@@ -1036,9 +1037,10 @@ def assemble_table(
         likelihood: The DoFLikelihood fitted on the demonstration.
         side: ``(*grid)`` bool, the side of the barrier (or feasibility boundary) of every
             grid point; pooling never crosses it.
-        goal_bandwidth: The surrogate's kernel sd along G (the goal's unit); ``None``
-            (default): chosen per side by held-out-trial likelihood among
-            :data:`BANDWIDTH_STEPS` grid steps; 0 keeps each point's own counts.
+        goal_bandwidth: Kernel sd along G (the goal's unit); ``None``: the dispersion
+            model's default (the kernel average's :data:`PENDULUM_GOAL_BANDWIDTH`; under
+            ``"estimated"`` chosen per side by held-out-trial likelihood among
+            :data:`BANDWIDTH_STEPS` grid steps); 0 keeps each point's own counts.
         tempering: Exponent in (0, 1].
         info: The builder's own entries (body, method, ...), first in ``table.info``.
         settings: ``duration``, ``transient``, ``candidate_seed``, ``dt``, ``demo_steps``,
