@@ -78,6 +78,7 @@ __all__ = [
     "build_likelihood_table",
     "default_goal_grid",
     "dm_log_lik",
+    "dm_rows",
     "effective_counts",
     "estimate_dispersion",
     "local_linear_weights",

@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
-from scipy.special import gammaln, logsumexp
+from scipy.special import logsumexp
 
 from goalbayes.dimension import WeibullGammaMixture
 from goalbayes.dimension.mixture import reference_scale
@@ -58,6 +58,7 @@ from goalbayes.inference import EngineResult, GoalPosterior, InfeasibleGoals
 from goalbayes.models.goal_table import (
     default_goal_grid,
     dm_log_lik,
+    dm_rows,
     effective_counts,
     smooth_over_goals,
 )
@@ -653,15 +654,6 @@ class SwingRecord:
     seconds: float
 
 
-def _dm_terms(conc: np.ndarray, obs: np.ndarray) -> np.ndarray:
-    """``(n_G, C)`` ``log DM(obs | conc)`` summed over rows, ``conc`` ``(n_G, C, M, M)``."""
-    x = obs.astype(np.float64)
-    n, a0 = x.sum(-1), conc.sum(-1)
-    row = (gammaln(a0) - gammaln(n + a0) + (gammaln(x + conc) - gammaln(conc)).sum(-1)
-           + gammaln(n + 1) - gammaln(x + 1).sum(-1))  # fmt: skip
-    return row.sum(-1)
-
-
 def swing_terms(
     conc: np.ndarray, log_mix: np.ndarray, swings: Sequence[np.ndarray], *, urn: bool
 ) -> np.ndarray:
@@ -673,7 +665,9 @@ def swing_terms(
     out = np.zeros((conc.shape[0], len(swings)))
     total = np.zeros(conc.shape[-2:])
     for n, obs in enumerate(swings):
-        out[:, n] = logsumexp(log_mix + _dm_terms(conc + total, obs), axis=1)
+        out[:, n] = logsumexp(
+            log_mix + dm_rows(obs.astype(np.float64), conc + total).sum(-1), axis=1
+        )
         if urn:
             total = total + obs
     return out
@@ -901,7 +895,9 @@ class OnlineGoalPosterior:
             seg = np.asarray(self._symbols[a:b])
             obs = transition_counts(seg, self.alphabet.n_symbols)
             conc = self._conc + self._urn
-            term = self.learning_rate * logsumexp(self._log_mix + _dm_terms(conc, obs), axis=1)
+            term = self.learning_rate * logsumexp(
+                self._log_mix + dm_rows(obs.astype(np.float64), conc).sum(-1), axis=1
+            )
             self._log_lik = np.concatenate([self._log_lik, term[:, None]], 1)
             if self.dispersion == "table":  # the shared chain: the urn learns it
                 self._urn = self._urn + obs
