@@ -173,10 +173,6 @@ def _cache(args: argparse.Namespace):
     return Cache(root)
 
 
-def _usable_cores() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
 def _executor(args: argparse.Namespace):
     from goalbayes.workflow.executors import make_executor
 
@@ -362,10 +358,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     _check_out(args.out)
     out = Path(args.out or ("runs/reproduce-smoke" if args.smoke else "runs/reproduce"))
     from goalbayes.experiments import REPRODUCE_IN_CELLS, reproduce_order
+    from goalbayes.workflow.executors import usable_cores
     from goalbayes.workflow.runner import RunOptions, execute_many
 
     chosen = getattr(args, "executor", None) or getattr(args, "scheduler", None)
-    if not chosen and _usable_cores() >= 2:  # reproduce's default: both cores
+    if not chosen and usable_cores() >= 2:  # reproduce's default: both cores
         args.executor = "processes"
     modules = [_module(name) for name in names]
     jobs = [(m, _config(m, args), out / m.NAME) for m in modules]

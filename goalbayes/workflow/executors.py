@@ -382,11 +382,12 @@ class DaskExecutor(Executor):
 def _worker_count(workers: int | None) -> int:
     """``workers`` checked (an integer >= 1), or the usable cores when None or 0."""
     if workers is None or (workers == 0 and not isinstance(workers, bool)):
-        return _usable_cores()
+        return usable_cores()
     return check_int("--workers", workers, min=1)
 
 
-def _usable_cores() -> int:
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity; ``os.cpu_count`` elsewhere)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
